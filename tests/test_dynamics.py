@@ -322,6 +322,9 @@ def test_batch_equals_loop_and_no_retrace():
     for i in range(3):
         one = dynamics.simulate(arm, t, thetas[i], settle=0.2)
         for a, b in zip(batch, one, strict=True):
+            if b is None:  # desired and error: the physics knows no path
+                assert a is None
+                continue
             np.testing.assert_allclose(a[i], b, rtol=1e-10, atol=1e-12 * float(np.max(np.abs(b))))
     mapped = jax.vmap(lambda th: dynamics.simulate(arm, t, th, settle=0.2).w_tip)(thetas)
     np.testing.assert_allclose(mapped, batch.w_tip, rtol=1e-10, atol=1e-15)
@@ -330,6 +333,20 @@ def test_batch_equals_loop_and_no_retrace():
     dynamics.simulate(arm.replace(damping=0.05, hub_mass=0.3), t, thetas[1], settle=0.2)
     dynamics.simulate(arm, t, thetas * 1.1, settle=0.2)
     assert sum(dynamics.TRACES.values()) == before
+
+
+def test_eager_equals_compiled():
+    # Under jax.disable_jit the scans run as Python loops (~1 s an RK4 step): 3 steps here.
+    arm = Arm(modes=2)
+    t = np.linspace(0.0, 0.03, 4)
+    theta = np.stack([0.1 * t, -0.5 * t**2], -1)
+    compiled = dynamics.simulate(arm, t, theta, settle=0.0, dt=0.01)
+    with jax.disable_jit():
+        eager = dynamics.simulate(arm, t, theta, settle=0.0, dt=0.01)
+    assert eager.t.shape == (4,)
+    for a, b in zip(eager, compiled, strict=True):
+        if b is not None:
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
 
 
 def test_float32_follows_the_input_dtype():
@@ -356,8 +373,8 @@ def test_grid_and_arguments():
     np.testing.assert_array_equal(sim.w_tip, 0.0)  # at rest, undeformed, held: nothing moves
     with pytest.raises(ValueError, match=r"theta must have shape \(n, 2\)"):
         dynamics.simulate(arm, t, np.zeros((10, 2)))
-    with pytest.raises(ValueError, match="at least 4 samples"):
-        dynamics.simulate(arm, t[:3], np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="at least 2 samples"):
+        dynamics.simulate(arm, t[:1], np.zeros((1, 2)))
     with pytest.raises(ValueError, match="strictly increasing"):
         dynamics.simulate(arm, t[::-1], theta)
     with pytest.raises(ValueError, match=r"eta0 must have shape \(\.\.\., 2\)"):

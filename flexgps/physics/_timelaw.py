@@ -1,11 +1,12 @@
 """The time law that joins planned joint samples: a not-a-knot cubic spline per joint (DESIGN §9).
 
-Given samples (t_k, θ_k), k = 0..n−1 (n >= 4, t strictly increasing), each joint is the cubic
+Given samples (t_k, θ_k), k = 0..n−1 (n >= 2, t strictly increasing), each joint is the cubic
 spline with continuous θ, θ̇, θ̈ at every knot (C²) and, in addition, continuous θ⃛ at t_1 and
 t_{n−2} ("not-a-knot": the first two and the last two pieces are one cubic each). This is the
 default of MATLAB's ``spline`` and SciPy's ``CubicSpline``: it needs no end slopes the planner does
 not have and it reproduces any cubic in t exactly (so a constant-acceleration or a cubic test
-motion is represented without error).
+motion is represented without error). Like SciPy's, three samples give the parabola through them
+and two the straight line.
 
 Written here, not imported from ``flexgps.geometry.spline``: physics imports no other layer. The
 second derivatives at the knots, M = R·θ, are a linear map of the samples whose matrix R depends on
@@ -40,7 +41,7 @@ class Spline(NamedTuple):
 
 
 def not_a_knot_matrix(t) -> np.ndarray:
-    """R (n, n) float64 with M = R·y for the not-a-knot spline through (t, y); n >= 4.
+    """R (n, n) float64 with M = R·y for the not-a-knot spline through (t, y); n >= 2.
 
     Rows 1..n−2 are the C² conditions h_{k−1}M_{k−1} + 2(h_{k−1}+h_k)M_k + h_kM_{k+1} =
     6(δ_k − δ_{k−1}) with δ_k = (y_{k+1} − y_k)/h_k; rows 0 and n−1 are the not-a-knot conditions
@@ -48,11 +49,16 @@ def not_a_knot_matrix(t) -> np.ndarray:
     """
     t = np.asarray(t, dtype=np.float64)
     n = t.shape[0]
-    if t.ndim != 1 or n < 4:
-        raise ValueError(f"the time law needs at least 4 samples in a (n,) array, got {t.shape}")
+    if t.ndim != 1 or n < 2:
+        raise ValueError(f"the time law needs at least 2 samples in a (n,) array, got {t.shape}")
     h = np.diff(t)
     if not np.all(np.isfinite(h)) or np.any(h <= 0):
         raise ValueError("the sample times must be finite and strictly increasing")
+    if n == 2:  # the line: no curvature
+        return np.zeros((2, 2))
+    if n == 3:  # the parabola: M = 2·(δ_1 − δ_0)/(t_2 − t_0) everywhere
+        row = 2.0 * np.array([1.0 / h[0], -1.0 / h[0] - 1.0 / h[1], 1.0 / h[1]]) / (t[2] - t[0])
+        return np.tile(row, (3, 1))
     lhs = np.zeros((n, n))
     rhs = np.zeros((n, n))  # 6(δ_k − δ_{k−1}) as a linear map of y
     for k in range(1, n - 1):

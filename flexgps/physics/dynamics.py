@@ -166,6 +166,10 @@ class Simulation(NamedTuple):
       tip: (T, 2) tip position (x, y), m (DESIGN §2 kinematics, foreshortening neglected).
       torque: (T, 2) joint torques τ1, τ2 (N·m) of the inverse dynamics (finite parts: the
         impulses of the velocity jumps at the start and the stop are not included).
+      desired: (T, 2) the desired tip path at the same instants, m (its end point during the
+        settle phase), or None: the physics knows no path; :func:`flexgps.simulate` of a plan
+        fills it from the path's own continuous form.
+      error: (T,) ‖tip − desired‖, m, or None with ``desired``.
     """
 
     t: jnp.ndarray
@@ -177,6 +181,8 @@ class Simulation(NamedTuple):
     w_tip: jnp.ndarray
     tip: jnp.ndarray
     torque: jnp.ndarray
+    desired: jnp.ndarray | None = None
+    error: jnp.ndarray | None = None
 
 
 def step_size(arm, omega_dt: float = OMEGA_DT) -> float:
@@ -278,7 +284,7 @@ def simulate(
 
     Args:
       arm: a concrete :class:`~flexgps.Arm` (its ``damping``, masses and hubs are used).
-      t: (n,) sample times, s, strictly increasing, n >= 4 (concrete: they set the grid).
+      t: (n,) sample times, s, strictly increasing, n >= 2 (concrete: they set the grid).
       theta: (n, 2) joint samples (θ1, θ2), rad, or (P, n, 2) for a population (vmapped); may be
         traced (e.g. under ``jax.vmap`` of a function that calls ``simulate``).
       dt: largest RK4 step, s; default ``step_size(arm)`` (ω_max·dt = 0.5). The grid step is
