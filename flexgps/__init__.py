@@ -39,6 +39,7 @@ _EXPORTS = {
     "Triangle": "flexgps.geometry.obstacles",
     "ga": "flexgps.optim",
     "pattern_search": "flexgps.optim",
+    "DynamicsOptions": "flexgps.planning",
     "PathSpec": "flexgps.planning",
     "Plan": "flexgps.planning",
     "PlanWarning": "flexgps.planning",

@@ -199,6 +199,7 @@ EXAMPLES = {
         "waypoints": [[0.8, 0.5], [0.6, 0.7], [0.3, 0.6]],
         "points": 21,
         "duration": 5.0,
+        "timing": "smooth",
     },
     "ga": {
         "population_size": 60,
@@ -233,6 +234,7 @@ EXAMPLES = {
         "bind_tolerance": 1e-4,
     },
     "planner": {"method": "whole-path", "window": "absolute", "hybrid": False, "ps_starts": 2},
+    "dynamics": {"settle": 0.5, "dt": 1e-3, "jumps": False, "error_tolerance": 0.01},
 }
 
 
@@ -254,6 +256,7 @@ def _loaded(sc, table):
         "ga": lambda f: getattr(ga_opts, f) if hasattr(ga_opts, f) else getattr(ga_params, f),
         "pattern_search": lambda f: getattr(sc.planner.pattern_search, f),
         "planner": lambda f: getattr(sc.planner, f),
+        "dynamics": lambda f: getattr(sc.dynamics, f),
     }[table]
 
 

@@ -274,6 +274,7 @@ def avoid_obstacles(
     duration: float = 10.0,
     intermediate: int = 5,
     max_iterations: int = 50,
+    timing: str = "uniform",
 ) -> AvoidanceResult:
     """The paper's obstacle-avoidance path (§6, Fig. 8; DESIGN §4).
 
@@ -289,6 +290,8 @@ def avoid_obstacles(
       points: path points n >= 2; duration: travel time in s, > 0.
       intermediate: number of intermediate spline points, >= 0.
       max_iterations: most push-out sweeps, >= 1.
+      timing: ``"uniform"`` (the paper) or ``"smooth"``
+        (:func:`flexgps.geometry.paths.progress`).
 
     Returns:
       :class:`AvoidanceResult` (``path.kind == "waypoints"``).
@@ -304,5 +307,7 @@ def avoid_obstacles(
     frac = np.arange(intermediate + 2, dtype=np.float64) / (intermediate + 1)
     wp = start + (goal - start) * frac[:, None]
     wp[-1] = goal
-    path = _paths.waypoints(wp, points=points, duration=duration, parametrization="chord")
+    path = _paths.waypoints(
+        wp, points=points, duration=duration, parametrization="chord", timing=timing
+    )
     return _clear_path(path, obstacles, max_iterations, stacklevel=3)

@@ -1,7 +1,13 @@
 """Desired end-effector paths: lines, circles and cubic splines through waypoints (DESIGN §1, §4).
 
 Every builder returns a :class:`Path` of ``points`` samples uniform in time,
-``t_k = duration · k / (points - 1)`` s (DESIGN §1: n = 51 points over 10 s by default). Positions
+``t_k = duration · k / (points - 1)`` s (DESIGN §1: n = 51 points over 10 s by default). Where the
+samples lie along the path is the ``timing``: ``"uniform"`` (the paper: equal steps along the
+path's parameter, so the tip starts and stops at full speed) or ``"smooth"`` (the same path under
+the rest-to-rest quintic time scaling σ(τ) = 10τ³ − 15τ⁴ + 6τ⁵, zero speed and acceleration at
+both ends; DESIGN §9's time law). Building the same path with more points samples the same
+continuous curve at finer instants, which is how the coupled judge gets the desired path
+between the samples. Positions
 are in metres in the arm's base frame. These are plain numpy float64 geometry builders: they run
 once, before the compiled planner, which casts the arrays to its own dtype.
 
@@ -20,10 +26,21 @@ import numpy as np
 from flexgps import _checks as checks
 from flexgps.geometry import spline as _spline
 
-__all__ = ["Path", "line", "circle", "waypoints", "spline_parameters", "KINDS", "PARAMETRIZATIONS"]
+__all__ = [
+    "KINDS",
+    "PARAMETRIZATIONS",
+    "TIMINGS",
+    "Path",
+    "circle",
+    "line",
+    "progress",
+    "spline_parameters",
+    "waypoints",
+]
 
 KINDS = ("line", "circle", "waypoints")
 PARAMETRIZATIONS = ("chord", "uniform")
+TIMINGS = ("uniform", "smooth")
 
 
 class Path(NamedTuple):
@@ -83,19 +100,37 @@ def _times(points: int, duration: float) -> np.ndarray:
     return duration * np.arange(points, dtype=np.float64) / (points - 1)
 
 
+def progress(points: int, timing: str = "uniform") -> np.ndarray:
+    """Fraction of the path's parameter reached at each sample, (points,) in [0, 1].
+
+    ``"uniform"``: τ_k = k / (points − 1). ``"smooth"``: σ(τ_k) = 10τ³ − 15τ⁴ + 6τ⁵, the
+    rest-to-rest quintic (σ′ = σ″ = 0 at τ = 0 and 1; peak speed 15/8 of the uniform one).
+    """
+    points = _check_points(points)
+    timing = checks.choice(timing, "timing", TIMINGS)
+    tau = np.arange(points, dtype=np.float64) / (points - 1)
+    if timing == "uniform":
+        return tau
+    out = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    out[0], out[-1] = 0.0, 1.0
+    return out
+
+
 # ---------------------------------------------------------------------------------------------
 # Builders.
 
 
-def line(start, end, *, points: int = 51, duration: float = 10.0) -> Path:
-    """Straight line from ``start`` to ``end``, uniform in time (the paper's line case, §5).
+def line(start, end, *, points: int = 51, duration: float = 10.0, timing: str = "uniform") -> Path:
+    """Straight line from ``start`` to ``end`` (the paper's line case, §5).
 
-    ``xy_k = start + (end - start) · k / (points - 1)``, ``t_k = duration · k / (points - 1)``.
+    ``xy_k = start + (end - start) · f_k``, ``t_k = duration · k / (points - 1)``, with
+    ``f_k = k / (points - 1)`` (the paper's uniform timing) or the smooth :func:`progress`.
 
     Args:
       start, end: (2,) positions in m. ``start == end`` is allowed (hold the position).
       points: number of samples n >= 2.
       duration: travel time in s, > 0.
+      timing: ``"uniform"`` (default) or ``"smooth"`` (:func:`progress`).
 
     Returns:
       :class:`Path` with ``t`` (n,), ``xy`` (n, 2), ``kind="line"``.
@@ -104,7 +139,7 @@ def line(start, end, *, points: int = 51, duration: float = 10.0) -> Path:
     end = _check_xy(end, "end")
     points = _check_points(points)
     duration = _check_positive(duration, "duration")
-    frac = np.arange(points, dtype=np.float64) / (points - 1)
+    frac = progress(points, timing)
     xy = start + (end - start) * frac[:, None]
     xy[-1] = end  # exact endpoint, no rounding in start + (end - start)
     return Path(_times(points, duration), xy, np.zeros(points, dtype=bool), "line")
@@ -119,10 +154,12 @@ def circle(
     points: int = 51,
     duration: float = 10.0,
     clockwise: bool = False,
+    timing: str = "uniform",
 ) -> Path:
-    """Circle (or arc) uniform in angle and time (the paper's circle case, §5).
+    """Circle (or arc), uniform in angle and time by default (the paper's circle case, §5).
 
-    ``φ_k = start_angle + s · 2π · turns · k / (points - 1)`` with ``s = -1`` if ``clockwise`` else
+    ``φ_k = start_angle + s · 2π · turns · f_k`` with ``f_k`` the :func:`progress` of ``timing``
+    (``k / (points - 1)`` when uniform) and ``s = -1`` if ``clockwise`` else
     ``+1``; ``xy_k = center + radius · (cos φ_k, sin φ_k)``. One full turn returns to the start
     point (first and last samples coincide).
 
@@ -134,6 +171,7 @@ def circle(
       points: number of samples n >= 2.
       duration: travel time in s, > 0.
       clockwise: direction of travel.
+      timing: ``"uniform"`` (default) or ``"smooth"`` (:func:`progress`).
 
     Returns:
       :class:`Path` with ``kind="circle"``.
@@ -146,7 +184,7 @@ def circle(
     duration = _check_positive(duration, "duration")
     clockwise = checks.boolean(clockwise, "clockwise")
     sign = -1.0 if clockwise else 1.0
-    frac = np.arange(points, dtype=np.float64) / (points - 1)
+    frac = progress(points, timing)
     phi = math.radians(start_angle_deg) + sign * 2.0 * math.pi * turns * frac
     xy = center + radius * np.stack([np.cos(phi), np.sin(phi)], axis=-1)
     return Path(_times(points, duration), xy, np.zeros(points, dtype=bool), "circle")
@@ -200,12 +238,14 @@ def waypoints(
     points: int = 51,
     duration: float = 10.0,
     parametrization: str = "chord",
+    timing: str = "uniform",
 ) -> Path:
     """Cubic spline through waypoints, resampled uniformly in the spline parameter (paper §6).
 
     Each coordinate is a not-a-knot cubic spline (:mod:`flexgps.geometry.spline`, MATLAB's
     ``spline`` default) of the parameter ``s`` (:func:`spline_parameters`); the path samples
-    ``s_k = s_{K-1} · k / (points - 1)`` at ``t_k = duration · k / (points - 1)``. The first and
+    ``s_k = s_{K-1} · f_k`` (``f_k = k / (points - 1)``, or the smooth :func:`progress`) at
+    ``t_k = duration · k / (points - 1)``. The first and
     last samples are the first and last waypoints; interior waypoints are passed through but are
     samples only where their parameter falls on the grid. Chord-length parametrisation makes the
     tip speed roughly uniform; two waypoints give the straight line, and collinear waypoints equally
@@ -216,6 +256,7 @@ def waypoints(
       points: number of samples n >= 2.
       duration: travel time in s, > 0.
       parametrization: ``"chord"`` (default) or ``"uniform"``.
+      timing: ``"uniform"`` (default) or ``"smooth"`` (:func:`progress`).
 
     Returns:
       :class:`Path` with ``kind="waypoints"``.
@@ -229,7 +270,7 @@ def waypoints(
     duration = _check_positive(duration, "duration")
     s = spline_parameters(wp, parametrization)
     sp = _spline.cubic_spline(s, wp)
-    sq = s[-1] * np.arange(points, dtype=np.float64) / (points - 1)
+    sq = s[-1] * progress(points, timing)
     xy = _spline.evaluate(sp, sq)
     xy[0], xy[-1] = wp[0], wp[-1]  # exact endpoints
     return Path(_times(points, duration), xy, np.zeros(points, dtype=bool), "waypoints")

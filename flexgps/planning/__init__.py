@@ -4,11 +4,11 @@ Data flows one way: scenario → :mod:`.problem` (checked arrays) → the compil
 (:func:`plan_arrays`) → :mod:`.evaluate` (oracle, clearances) → :class:`Plan` / sweep results.
 """
 
-from flexgps.planning import evaluate, fitness, problem, records, scenarios, toml
+from flexgps.planning import coupled, evaluate, fitness, problem, records, scenarios, toml
 from flexgps.planning._core import PointTrace, plan_arrays
 from flexgps.planning._plan import Plan, PlanWarning, plan
 from flexgps.planning._sweep import SweepResult, sweep
-from flexgps.planning.options import PlannerOptions
+from flexgps.planning.options import DynamicsOptions, PlannerOptions
 from flexgps.planning.problem import Problem
 from flexgps.planning.scenarios import (
     BUILTIN,
@@ -18,11 +18,12 @@ from flexgps.planning.scenarios import (
     apply_overrides,
     build_path,
 )
-from flexgps.planning.simulation import simulate
+from flexgps.planning.simulation import sampled_model_error, simulate, simulation_columns
 from flexgps.planning.toml import load_scenario
 
 __all__ = [
     "BUILTIN",
+    "DynamicsOptions",
     "PathSpec",
     "Plan",
     "PlanWarning",
@@ -34,6 +35,7 @@ __all__ = [
     "SweepResult",
     "apply_overrides",
     "build_path",
+    "coupled",
     "evaluate",
     "fitness",
     "load_scenario",
@@ -42,7 +44,9 @@ __all__ = [
     "problem",
     "records",
     "scenarios",
+    "sampled_model_error",
     "simulate",
+    "simulation_columns",
     "sweep",
     "toml",
 ]

@@ -2,9 +2,9 @@
 
 Every table's keys are the fields of a dataclass (:class:`~flexgps.Arm`,
 :class:`~flexgps.PathSpec`, ``GAOptions`` and ``GAParams``, ``PSOptions``,
-:class:`~flexgps.planning.PlannerOptions`, the obstacle shapes), documented by the field's entry
-in its class's ``Attributes:`` docstring, so a new option is settable and documented with no
-change here. Read by :mod:`flexgps.planning.toml`.
+:class:`~flexgps.planning.PlannerOptions`, ``DynamicsOptions``, the obstacle shapes),
+documented by the field's entry in its class's ``Attributes:`` docstring, so a new option is
+settable and documented with no change here. Read by :mod:`flexgps.planning.toml`.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from flexgps.geometry import obstacles
 from flexgps.optim import ga
 from flexgps.optim import pattern_search as ps
 from flexgps.physics.arm import Arm
-from flexgps.planning.options import PlannerOptions
+from flexgps.planning.options import DynamicsOptions, PlannerOptions
 from flexgps.planning.scenarios import PathSpec, Scenario
 
 SHAPES = {"circle": obstacles.Circle, "triangle": obstacles.Triangle, "polygon": obstacles.Polygon}
@@ -151,6 +151,7 @@ def schema() -> dict[str, dict[str, Key]]:
         "ga": {**_keys_of(ga.GAOptions), **_keys_of(ga.GAParams)},
         "pattern_search": _keys_of(ps.PSOptions),
         "planner": _keys_of(PlannerOptions, exclude=("ga", "pattern_search")),
+        "dynamics": _keys_of(DynamicsOptions),
     }
 
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
+from flexgps import _checks as checks
 from flexgps.optim import ga
 from flexgps.optim import pattern_search as ps
 
@@ -62,3 +64,43 @@ class PlannerOptions:
                 f"planner ps_starts must be in [1, {self.ga.population_total}] (the GA's "
                 f"population), got {self.ps_starts!r}"
             )
+
+
+@dataclasses.dataclass(frozen=True)
+class DynamicsOptions:
+    """How every plan is judged under the coupled rigid–flexible model (DESIGN §9).
+
+    The plan's samples are joined by the not-a-knot cubic time law and driven through the
+    motion-dependent modal equations on a fine grid (:func:`flexgps.simulate`); the damping
+    and the masses are the arm's (``[arm] damping``, ``link1_mass``, ``hub_mass``, ...).
+
+    Attributes:
+      settle: time the joints are held after the motion, s, over which the residual vibration
+        is measured (default 2 s: at ζ = 0.05 mode 1 of the paper's link decays by
+        e^{−ζω1·2 s} ≈ 0.25 in that time, so the peak is in the window).
+      dt: the largest simulation step, s; default (unset) ω_max·dt = 0.5 for the highest
+        retained mode (RK4; 2.06 ms for the paper's arm, DESIGN §9).
+      jumps: the arm starts at rest and stops held, so a time law that starts or ends moving
+        jumps in joint rate there; true (default) applies the jump as the impulse it is (the
+        modal momenta are continuous), false lets the rate change without exciting the link.
+      error_tolerance: the coupled tracking error, m, above which a plan warns, when the
+        coupled error is also more than 10 times the sampled one (default 1 mm).
+    """
+
+    settle: float = 2.0
+    dt: float | None = None
+    jumps: bool = True
+    error_tolerance: float = 1e-3
+
+    def __post_init__(self):
+        put = functools.partial(object.__setattr__, self)
+        put("settle", checks.real(self.settle, "DynamicsOptions.settle", minimum=0.0, unit="s"))
+        if self.dt is not None:
+            put("dt", checks.real(self.dt, "DynamicsOptions.dt", positive=True, unit="s"))
+        put("jumps", checks.boolean(self.jumps, "DynamicsOptions.jumps"))
+        put(
+            "error_tolerance",
+            checks.real(
+                self.error_tolerance, "DynamicsOptions.error_tolerance", positive=True, unit="m"
+            ),
+        )

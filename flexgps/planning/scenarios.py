@@ -18,7 +18,7 @@ from flexgps.geometry import obstacles, paths
 from flexgps.optim import ga
 from flexgps.physics.arm import Arm
 from flexgps.physics.deflection import W0_SHAPES
-from flexgps.planning.options import PlannerOptions
+from flexgps.planning.options import DynamicsOptions, PlannerOptions
 
 
 class ScenarioError(ValueError):
@@ -44,6 +44,9 @@ class PathSpec:
       waypoints: [[x, y], ...] joined by a not-a-knot cubic spline, m.
       points: number of path points n, sampled uniformly in time.
       duration: travel time T, s.
+      timing: where the samples lie along the path: 'uniform' (the paper's equal steps; the tip
+        starts and stops at full speed) or 'smooth' (a rest-to-rest quintic time scaling of the
+        same path, zero speed and acceleration at both ends; DESIGN §9).
     """
 
     kind: str = "line"
@@ -57,6 +60,7 @@ class PathSpec:
     waypoints: tuple[tuple[float, float], ...] | None = None
     points: int = 51
     duration: float = 10.0
+    timing: str = "uniform"
 
     def __post_init__(self):
         required = {
@@ -81,6 +85,7 @@ class PathSpec:
             put("waypoints", _waypoints(self.waypoints))
         put("points", paths._check_points(self.points, "PathSpec.points"))
         put("duration", checks.real(self.duration, "PathSpec.duration", positive=True, unit="s"))
+        checks.choice(self.timing, "PathSpec.timing", paths.TIMINGS)
 
 
 def _waypoints(value) -> tuple[tuple[float, float], ...]:
@@ -144,6 +149,8 @@ class Scenario:
       avoidance_iterations: bound on the push-out re-checks.
       planner: the planner's static options (:class:`flexgps.planning.PlannerOptions`).
       ga_params: numeric GA hyper-parameters (:class:`flexgps.ga.GAParams`).
+      dynamics: how the plan is judged under the coupled model
+        (:class:`flexgps.planning.DynamicsOptions`: settle time, step, tolerance).
       description: free text.
     """
 
@@ -161,6 +168,7 @@ class Scenario:
     avoidance_iterations: int = 50
     planner: PlannerOptions = dataclasses.field(default_factory=PlannerOptions)
     ga_params: ga.GAParams = dataclasses.field(default_factory=ga.GAParams)
+    dynamics: DynamicsOptions = dataclasses.field(default_factory=DynamicsOptions)
     description: str = ""
 
     def __post_init__(self):
@@ -205,6 +213,11 @@ class Scenario:
                 f"{type(self.ga_params).__name__}"
             )
         ga.check_params(self.ga_params)
+        if not isinstance(self.dynamics, DynamicsOptions):
+            raise TypeError(
+                "Scenario.dynamics must be a flexgps.planning.DynamicsOptions, got "
+                f"{type(self.dynamics).__name__}"
+            )
         check_sizes(self.path, self.planner)
 
     def replace(self, **changes) -> Scenario:
@@ -282,6 +295,7 @@ SHORTCUTS = {
     "population_size": "ga",
     "points": "path",
     "duration": "path",
+    "timing": "path",
 }
 
 
@@ -291,7 +305,7 @@ def apply_overrides(scenario: Scenario, **overrides) -> Scenario:
     Accepts any :class:`Scenario` field (``c1``, ``theta0``, ``arm``, ``obstacles``, ...) and the
     shortcuts of :data:`SHORTCUTS`: ``method``, ``window``, ``hybrid`` (planner),
     ``ga``/``pattern_search`` (option objects), ``generations``, ``population_size`` (GA),
-    ``points``, ``duration`` (path).
+    ``points``, ``duration``, ``timing`` (path).
 
     Raises:
       TypeError: an unknown override or a value of the wrong type; ScenarioError: a bad value.
@@ -326,14 +340,19 @@ def apply_overrides(scenario: Scenario, **overrides) -> Scenario:
         raise ScenarioError(str(err)) from None
 
 
-def build_path(scenario: Scenario):
+def build_path(scenario: Scenario, *, points: int | None = None):
     """The desired tip path after obstacle avoidance.
+
+    ``points`` (default: the scenario's) samples the same continuous path more finely: the
+    coupled judge's fine grid (:mod:`flexgps.planning.coupled`).
 
     Returns ``(path, avoidance)``: a :class:`flexgps.geometry.paths.Path` and the
     :class:`flexgps.geometry.obstacles.AvoidanceResult` (None without obstacles).
     """
     spec = scenario.path
-    common = {"points": spec.points, "duration": spec.duration}
+    if points is not None:
+        spec = dataclasses.replace(spec, points=points)
+    common = {"points": spec.points, "duration": spec.duration, "timing": spec.timing}
     if scenario.obstacles and spec.kind == "line":
         result = obstacles.avoid_obstacles(
             spec.start,

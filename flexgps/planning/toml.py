@@ -2,10 +2,11 @@
 
 Every table's keys are the fields of a dataclass (:class:`~flexgps.Arm`,
 :class:`~flexgps.PathSpec`, ``GAOptions`` and ``GAParams``, ``PSOptions``,
-:class:`~flexgps.planning.PlannerOptions`, the obstacle shapes), documented by the field's entry
-in its class's ``Attributes:`` docstring, so a new option is settable and documented with no
-change here. An unknown key is an error that names it (a typo is never silently ignored);
-values are checked for their TOML type here and for their range by the dataclasses.
+:class:`~flexgps.planning.PlannerOptions`, ``DynamicsOptions``, the obstacle shapes),
+documented by the field's entry in its class's ``Attributes:`` docstring, so a new option is
+settable and documented with no change here. An unknown key is an error that names it (a typo
+is never silently ignored); values are checked for their TOML type here and for their range by
+the dataclasses.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from flexgps.planning._schema import (
     schema_lines,
 )
 from flexgps.planning._schema import SHAPES as _SHAPES
-from flexgps.planning.options import PlannerOptions
+from flexgps.planning.options import DynamicsOptions, PlannerOptions
 from flexgps.planning.scenarios import BUILTIN, PathSpec, Scenario, ScenarioError
 
 # ---------------------------------------------------------------------------------------------
@@ -255,6 +256,7 @@ def scenario_from_dict(doc: Mapping, *, default_name: str = "scenario") -> Scena
     ga_f = _fields(_table(doc, "ga"), "ga", aliases=GA_ALIASES, names=names["ga"])
     ps_f = _fields(_table(doc, "pattern_search"), "pattern_search", names=names["pattern_search"])
     planner_f = _fields(_table(doc, "planner"), "planner", names=names["planner"])
+    dynamics_f = _fields(_table(doc, "dynamics"), "dynamics", names=names["dynamics"])
 
     def prefixes(cls, table: str) -> dict[str, str]:
         fields = (
@@ -283,6 +285,11 @@ def scenario_from_dict(doc: Mapping, *, default_name: str = "scenario") -> Scena
         lambda: PlannerOptions(ga=ga_options, pattern_search=pattern_search, **planner_f),
         prefixes(PlannerOptions, "planner"),
     )
+    dynamics = _build(
+        "dynamics",
+        lambda: DynamicsOptions(**dynamics_f),
+        prefixes(DynamicsOptions, "dynamics"),
+    )
     scenario_kw = {k: arm_f.pop(k) for k in ("deflection", "w0", "delta0", "mode") if k in arm_f}
     arm = _build("arm", lambda: Arm(**arm_f), prefixes(Arm, "arm"))
     path = _build("path", lambda: PathSpec(**path_f), prefixes(PathSpec, "path"))
@@ -298,6 +305,7 @@ def scenario_from_dict(doc: Mapping, *, default_name: str = "scenario") -> Scena
             obstacles=tuple(_obstacle(e, i) for i, e in enumerate(raw_obstacles)),
             planner=planner,
             ga_params=ga_params,
+            dynamics=dynamics,
             **scenario_kw,
             **avoid_f,
         ),
