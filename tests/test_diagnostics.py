@@ -46,9 +46,20 @@ def test_diagnose_names_each_failure_once():
     assert only_ga == []
 
 
-def test_paper_line_plan_is_silent():
-    plan = flexgps.plan("paper-line", seed=0)
+def test_paper_line_plan_is_silent_where_it_is_good():
+    # Smooth timing and the rigid model: on the path at the samples, between them and under
+    # the coupled model (0.23 mm < the 1 mm tolerance), and no residual vibration to speak of.
+    plan = flexgps.plan("paper-line", seed=0, deflection="rigid", timing="smooth")
     assert plan.warnings == () and plan.summary["ok"] is True
+    assert plan.dynamics.max_error_m < 1e-3 and plan.dynamics.residual_vibration_m < 1e-4
+
+
+def test_the_paper_line_plan_is_judged_under_the_coupled_model():
+    plan = flexgps.plan("paper-line", seed=0)
+    assert plan.summary["max_error_m"] < 1e-5  # the sampled figure: good
+    lines = [w for w in plan.warnings if w.startswith("under the coupled model")]
+    assert len(lines) == 1 and "'free' deflection model does not hold" in lines[0]
+    assert plan.summary["ok"] is False
 
 
 def test_pattern_search_without_iterations_warns_and_records_it():
@@ -88,9 +99,24 @@ def test_cli_prints_the_warnings_and_strict_sets_the_exit_status(tmp_path, capsy
 
 
 def test_strict_good_plan_exits_zero(tmp_path, capsys):
+    # The paper's line, planned rigid and timed rest-to-rest: good under the coupled model too.
+    case = tmp_path / "line.toml"
+    case.write_text(
+        "[arm]\ndeflection = 'rigid'\n[path]\nkind = 'line'\nstart = [0.8, 0.8]\n"
+        "end = [0.3, 0.3]\ntiming = 'smooth'\n[initial]\ntheta_deg = [60, 90]\n"
+        "[ga]\nmax_stall_generations = false\n",
+        encoding="utf-8",
+    )
+    out = tmp_path / "line"
+    code = cli.main(["run", str(case), "--out", str(out), "--no-figures", "--strict", "-q"])
+    assert code == 0 and capsys.readouterr().err == ""
+
+
+def test_strict_paper_plan_exits_not_good_under_the_coupled_model(tmp_path, capsys):
     out = tmp_path / "line"
     code = cli.main(["run", "paper-line", "--out", str(out), "--no-figures", "--strict", "-q"])
-    assert code == 0 and capsys.readouterr().err == ""
+    err = capsys.readouterr().err
+    assert code == cli.EXIT_NOT_GOOD and "flexgps: warning: under the coupled model" in err
 
 
 def test_a_meaningless_initial_angle_is_reported_not_silent():

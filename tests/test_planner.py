@@ -28,6 +28,15 @@ from flexgps.planning.scenarios import apply_overrides
 PAPER = ("paper-line", "paper-circle", "paper-obstacle-1", "paper-obstacle-2")
 
 
+#: How the coupled judge's warnings begin (flexgps.planning.coupled).
+COUPLED = (
+    "under the coupled model",
+    "after the stop the tip vibrates",
+    "the tip deflects by up to",
+    "link 2 turns at up to",
+)
+
+
 @pytest.fixture(scope="module")
 def paper_plans():
     with warnings.catch_warnings():
@@ -42,7 +51,10 @@ def test_paper_case_tracks_within_1e5(paper_plans, name):
     assert plan.t.shape == (51,) and plan.theta.shape == (51, 2)
     assert s["max_error_m"] <= 1e-5
     assert s["oracle_max_gap_rad"] <= 1e-4
-    assert plan.warnings == () and s["ok"]  # silence means good: nothing to report here
+    # The sampled figures are good: every warning is the coupled judge's (DESIGN §9), which
+    # finds the paper's free-vibration plan far off the path between and after the samples.
+    assert [w for w in plan.warnings if not w.startswith(COUPLED)] == []
+    assert plan.warnings[0].startswith("under the coupled model") and not s["ok"]
     # The achieved tip is the forward kinematics of the returned angles at the same deflection.
     tip = np.asarray(kinematics.tip_position(plan.theta, plan.w_tip, 0.5, 0.75))
     np.testing.assert_allclose(tip, plan.tip, atol=1e-12)
@@ -176,13 +188,16 @@ def test_without_hybrid_the_ga_result_is_final():
 
 def test_plan_under_disable_jit_matches_compiled():
     sc = flexgps.load_scenario("paper-circle")
+    # The coupled judge runs eagerly too (~1 s an RK4 step): one step per sample interval.
     small = dict(points=3, generations=3, population_size=10)
     ps_opts = flexgps.optim.pattern_search.PSOptions(max_iterations=20)
-    sc = apply_overrides(sc, pattern_search=ps_opts, **small)
+    judge = flexgps.DynamicsOptions(settle=0.0, dt=10.0)
+    sc = apply_overrides(sc, pattern_search=ps_opts, dynamics=judge, **small)
     compiled = flexgps.plan(sc, seed=2)
     with jax.disable_jit():
         eager = flexgps.plan(sc, seed=2)
     np.testing.assert_allclose(eager.theta, compiled.theta, atol=1e-9)
+    assert eager.dynamics.max_error_m == pytest.approx(compiled.dynamics.max_error_m, rel=1e-9)
 
 
 def test_unreachable_point_is_named():

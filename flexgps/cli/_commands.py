@@ -84,7 +84,8 @@ def cmd_run(args) -> int:
         args,
         f"flexgps: compiled in {result.compile_time_s:.2f} s, "
         f"planned in {result.run_time_s:.3f} s; "
-        f"max error {result.summary['max_error_m']:.3e} m",
+        f"max error {result.summary['max_error_m']:.3e} m at the samples, "
+        f"{result.dynamics.max_error_m:.3e} m under the coupled model",
     )
     for message in result.warnings:  # shown even with --quiet: they concern the result
         print(f"flexgps: warning: {message}", file=sys.stderr)
@@ -95,10 +96,15 @@ def cmd_run(args) -> int:
         ),
         "trajectory.csv": io.write_csv(out / "trajectory.csv", result.trajectory_columns()),
     }
+    simulation = planning.simulate(result)  # the fine grid of the coupled judge
+    files["dynamics.csv"] = io.write_csv(
+        out / "dynamics.csv", planning.simulation_columns(simulation)
+    )
     if not args.no_figures:
         from flexgps import plotting  # matplotlib costs ~0.7 s of start-up: only when drawing
 
-        files.update({f"{k}.png": v for k, v in plotting.save_plan_figures(result, out).items()})
+        drawn = plotting.save_plan_figures(result, out, simulation=simulation)
+        files.update({f"{k}.png": v for k, v in drawn.items()})
     progress(args, f"flexgps: wrote {', '.join(sorted(files))} to {out}")
     print(out / "result.json")
     if args.strict and result.warnings:

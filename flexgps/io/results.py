@@ -26,7 +26,8 @@ def environment() -> dict[str, Any]:
 
 
 def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
-    """Everything a reader needs to judge a plan: scenario, options, seed, summary, diagnostics."""
+    """Everything a reader needs to judge a plan: scenario, options, seed, summary, diagnostics,
+    and the coupled model's judgement (``dynamics``: ``flexgps.planning.records.DynamicsCheck``)."""
     s = plan.scenario
     summary = dict(plan.summary)
     if wall_time_s is not None:
@@ -38,6 +39,7 @@ def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
             "seed": plan.seed,
             "summary": summary,
             "warnings": list(plan.warnings),
+            "dynamics": plan.dynamics,
             "oracle": {
                 "gap_rad": plan.oracle.gap,
                 "branch": plan.oracle.branch,
@@ -61,7 +63,7 @@ def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
                     "max_iterations": s.avoidance_iterations,
                 },
             },
-            "options": {"planner": s.planner, "ga_params": s.ga_params},
+            "options": {"planner": s.planner, "ga_params": s.ga_params, "dynamics": s.dynamics},
             "environment": environment(),
         }
     )

@@ -18,11 +18,17 @@ import numpy as np
 
 from flexgps.optim import ga
 from flexgps.optim import pattern_search as ps
-from flexgps.planning import evaluate
+from flexgps.planning import coupled, evaluate
 from flexgps.planning._compile import compiled_plan
 from flexgps.planning._core import PointTrace
 from flexgps.planning.problem import Prepared, prepare, problem_arrays
-from flexgps.planning.records import Clearance, GAStage, OracleCheck, PatternSearchStage
+from flexgps.planning.records import (
+    Clearance,
+    DynamicsCheck,
+    GAStage,
+    OracleCheck,
+    PatternSearchStage,
+)
 from flexgps.planning.scenarios import Scenario, apply_overrides
 from flexgps.planning.toml import load_scenario
 
@@ -48,9 +54,12 @@ class Plan:
       error: (n,) m, tracking error ‖p(θ_k, t_k) − p_k‖ (eq. 13 per point).
       joint_step: (n,) rad², Dj_k = ‖θ_k − θ_{k−1}‖² (eq. 14 per step).
       ga, pattern_search, oracle, clearance: the stage records (:mod:`.records`).
+      dynamics: the plan judged under the coupled model on a fine grid
+        (:class:`~.records.DynamicsCheck`, :mod:`flexgps.planning.coupled`).
       warnings: one line per thing that is not good about this plan (a sampled error above
         :func:`flexgps.planning.evaluate.error_threshold`, pattern-search limits hit, elbow
-        branch flips, an endpoint or a link inside an obstacle); empty means it is good.
+        branch flips, an endpoint or a link inside an obstacle, a coupled error far above the
+        sampled one, joint rates outside the coupled model's range); empty means it is good.
       compile_time_s, run_time_s: compile time (0.0 if cached) and the compiled call's time.
     """
 
@@ -67,6 +76,7 @@ class Plan:
     pattern_search: PatternSearchStage
     oracle: OracleCheck
     clearance: Clearance
+    dynamics: DynamicsCheck
     warnings: tuple[str, ...]
     compile_time_s: float
     run_time_s: float
@@ -83,6 +93,8 @@ class Plan:
             "ga_total_joint_displacement": float(np.sum(g.dj)),
             "ga_total_fitness": float(np.sum(g.fitness)),
             "max_tip_deflection_m": float(np.max(np.abs(self.w_tip))),
+            "coupled_max_error_m": self.dynamics.max_error_m,
+            "residual_vibration_m": self.dynamics.residual_vibration_m,
             "oracle_max_gap_rad": float(np.max(self.oracle.gap)),
             "oracle_branch": evaluate.branch_label(self.oracle.branch),
             "oracle_branch_flips": self.oracle.flips,
@@ -183,6 +195,8 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
             f"first t = {prep.t[first]:g} s (depth {-arm_clear[first]:.3g} m); like the paper, "
             "flexgps keeps only the tip out of obstacles"
         )
+    dynamics, lines = coupled.check(s, prep.t, theta, prep.targets, float(np.max(error)))
+    messages += lines
     return Plan(
         scenario=s,
         seed=int(seed),
@@ -197,6 +211,7 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
         pattern_search=ps_stage,
         oracle=OracleCheck(gap=gap, branch=branch, flips=int(flips)),
         clearance=clear,
+        dynamics=dynamics,
         warnings=tuple(messages),
         compile_time_s=float(compile_s),
         run_time_s=float(run_s),

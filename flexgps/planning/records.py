@@ -1,4 +1,5 @@
-"""The per-stage records of a :class:`~flexgps.Plan`: GA, pattern search, oracle, clearance.
+"""The per-stage records of a :class:`~flexgps.Plan`: GA, pattern search, oracle, clearance,
+and the coupled model's judgement.
 
 Each stage of the planner reports into one record, so a new stage adds one field to ``Plan``.
 Per-point arrays have leading axis n (path points); angles in rad, lengths in m.
@@ -82,3 +83,43 @@ class Clearance:
     tip: np.ndarray | None
     arm: np.ndarray | None
     collisions: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class DynamicsCheck:
+    """The plan under the coupled rigid–flexible model on the fine grid (DESIGN §9).
+
+    Errors are over the motion [t_0, t_{n−1}]; the settle phase (joints held) gives the
+    residual vibration. Clearances (m, < 0 inside) are against the exact obstacle shapes
+    (:func:`flexgps.planning.evaluate.exact_shapes`), over the motion.
+
+    Attributes:
+      max_error_m, rms_error_m: the coupled tip's distance to the desired path, m.
+      max_error_t_s: where the coupled error peaks, s.
+      max_error_between_samples_m: the error on the same grid under the planner's own
+        deflection model (the time law's θ(t) with its w(L2, t)), m: what the samples miss.
+      max_tip_deflection_m: peak |w(L2)| under the coupled model, motion and settle, m.
+      residual_vibration_m: peak |w(L2)| during the settle time, m (None without one).
+      peak_torque_Nm: (τ1, τ2) peak |torque| per joint, N·m (finite parts, jumps excluded).
+      max_link_rate_rad_s: peak |θ̇1 + θ̇2|, rad/s; omega1_rad_s: ω1 of link 2, rad/s.
+      damping: the modal ζ used, one per mode; dt_s: the grid step, s; settle_s: the settle
+        time, s; jumps: whether the velocity jumps at the start and the stop were applied.
+      min_tip_clearance_m, min_arm_clearance_m: the tip's and the whole arm's (link 2 as it
+        really bends) smallest clearance on the grid, m; None without obstacles.
+    """
+
+    max_error_m: float
+    rms_error_m: float
+    max_error_t_s: float
+    max_error_between_samples_m: float
+    max_tip_deflection_m: float
+    residual_vibration_m: float | None
+    peak_torque_Nm: tuple[float, ...]
+    max_link_rate_rad_s: float
+    omega1_rad_s: float
+    damping: tuple[float, ...]
+    dt_s: float
+    settle_s: float
+    jumps: bool
+    min_tip_clearance_m: float | None
+    min_arm_clearance_m: float | None

@@ -1,0 +1,236 @@
+"""Every plan judged under the coupled rigid–flexible model on a fine time grid (DESIGN §9).
+
+The planner sees the arm only at the n sample instants and through a deflection model that does
+not depend on the motion (the paper's free vibration, or rigid). Here the plan's samples are
+joined by the not-a-knot cubic time law and driven through the motion-dependent modal equations
+(:func:`flexgps.physics.simulate`); the desired path on the same fine grid is the path's own
+continuous form (the scenario's path built again with one point per grid instant, obstacle
+push-out included), so both the error between the samples and the error under the true
+deflection are measured, not interpolated.
+
+Figures (the ``dynamics`` block of ``result.json``, :class:`~.records.DynamicsCheck`):
+the coupled error over the motion [t_0, t_{n−1}] (max, RMS and where), the error between the
+samples under the planner's own deflection model, the tip deflection, the residual vibration
+(peak |w(L2)| over the settle time, joints held), the peak joint torques, the fastest link-2
+rate against ω1, and the fine-grid tip and whole-arm clearances against the exact obstacle
+shapes.
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from flexgps.geometry import obstacles
+from flexgps.physics import Simulation, deflection, kinematics
+from flexgps.physics import simulate as simulate_samples
+from flexgps.physics.beam import shapes_np
+from flexgps.planning import evaluate
+from flexgps.planning.records import DynamicsCheck
+from flexgps.planning.scenarios import Scenario, build_path
+
+#: Far above: the coupled error warns when it exceeds both the scenario's ``error_tolerance``
+#: and this multiple of the sampled error (the sampled figure then misreports the plan).
+FAR_RATIO = 10.0
+
+#: The modal equations keep the centrifugal softening −θ̇²η and the axial stiffening (+1.19θ̇²
+#: for mode 1) to first order; above θ̇ = ω1/2 those terms shift ω1² by more than 25 %, so the
+#: linear modal model is outside the range it was checked in (DESIGN §9).
+RATE_LIMIT = 0.5
+
+#: The model linearises the deflection (foreshortening to second order only): beyond a tip
+#: deflection of 5 % of L2 it is a large-deflection problem (DESIGN §9).
+DEFLECTION_LIMIT = 0.05
+
+#: Stations per link for the fine-grid whole-arm clearance.
+STATIONS = 41
+
+
+def fine_desired(scenario: Scenario, t, targets, sim_t) -> tuple[np.ndarray, str]:
+    """The desired tip path at the simulation's instants, (T, 2) m, and a note ('' if exact).
+
+    The motion instants of the grid are ``t_0 + j·(t_{n−1} − t_0)/N`` (every sample on the grid,
+    :func:`flexgps.physics.dynamics.simulate`), so the path built with N + 1 points is the same
+    continuous path at exactly those instants; the settle phase holds the path's end. Where the
+    fine push-out cannot clear a point, the sampled ``targets`` (n, 2) are joined linearly
+    instead and the note says so.
+    """
+    t, sim_t = np.asarray(t, dtype=float), np.asarray(sim_t, dtype=float)
+    motion = int(np.count_nonzero(_in_motion(t, sim_t)))
+    note = ""
+    try:
+        with warnings.catch_warnings():  # the coarse path's checks already reported these
+            warnings.simplefilter("ignore", obstacles.EndpointInsideWarning)
+            path, _ = build_path(scenario, points=motion)
+        xy = np.asarray(path.xy, dtype=float)
+        if not np.allclose(path.t + t[0], sim_t[:motion], rtol=0.0, atol=1e-9):
+            raise ValueError("the fine path's instants are not the grid's")
+    except ValueError as err:  # ObstacleError is a ValueError
+        targets = np.asarray(targets, dtype=float)
+        xy = np.stack([np.interp(sim_t[:motion], t, c) for c in targets.T], axis=-1)
+        note = f"the fine-grid desired path joins the samples linearly ({err})"
+    held = np.broadcast_to(xy[-1], (sim_t.shape[0] - motion, 2))
+    return np.concatenate([xy, held], axis=0), note
+
+
+def _in_motion(t: np.ndarray, sim_t: np.ndarray) -> np.ndarray:
+    """(T,) bool, the grid instants of the motion [t_0, t_{n−1}] (the rest is the settle)."""
+    return sim_t <= t[-1] + 1e-9 * max(1.0, abs(float(t[-1])))
+
+
+def simulate(scenario: Scenario, t, theta, targets, **overrides) -> tuple[Simulation, str]:
+    """The coupled simulation of joint samples (n, 2) at ``t`` with the desired path filled in
+    (``targets`` (n, 2): the sampled path, the fallback of :func:`fine_desired`); and its note.
+
+    ``overrides`` (``dt``, ``settle``, ``jumps``, ``eta0``) replace the scenario's
+    :class:`~flexgps.planning.DynamicsOptions` for this call.
+    """
+    opts = scenario.dynamics
+    options = {"dt": opts.dt, "settle": opts.settle, "jumps": opts.jumps, **overrides}
+    sim = simulate_samples(scenario.arm, t, theta, **options)
+    sim = jax.tree_util.tree_map(np.asarray, sim)
+    desired, note = fine_desired(scenario, t, targets, sim.t)
+    return sim._replace(desired=desired, error=np.linalg.norm(sim.tip - desired, axis=-1)), note
+
+
+def planner_model_tip(scenario: Scenario, sim: Simulation) -> np.ndarray:
+    """(T, 2) the tip the planner believes in at the fine instants: the time law's θ(t) with the
+    planner's own deflection model (free vibration or rigid) at the same instants, m."""
+    arm = scenario.arm
+    defl = deflection.make_deflection(
+        arm, scenario.deflection, scenario.w0, delta0=scenario.delta0, mode=scenario.mode
+    )
+    w = deflection.tip_deflection(defl, jnp.asarray(sim.t))
+    return np.asarray(evaluate.tip_position(sim.theta, w, arm.L1, arm.L2))
+
+
+@functools.partial(jax.jit, static_argnames=("stations",))
+def _body(theta, eta, phi, x, L1, stations):
+    """(T, 2·stations, 2) points of link 1 and of link 2 deflected by w(x, t) = φ(x)·η(t)."""
+    link2 = kinematics.link_points(theta, x, eta @ phi.T, L1)
+    elbow = kinematics.elbow_position(theta, L1)
+    link1 = jnp.linspace(0.0, 1.0, stations)[None, :, None] * elbow[:, None, :]
+    return jnp.concatenate([link1, link2.astype(link1.dtype)], axis=1)
+
+
+def arm_clearance(scenario: Scenario, sim: Simulation) -> np.ndarray | None:
+    """(T,) the whole arm's clearance (m) on the fine grid, link 2 as it really bends."""
+    if not scenario.obstacles:
+        return None
+    arm = scenario.arm
+    x = np.linspace(0.0, arm.L2, STATIONS)
+    phi = shapes_np(arm.modal_basis(), x)
+    points = np.asarray(_body(sim.theta, sim.eta, phi, x, arm.L1, STATIONS))
+    return evaluate.clearance(evaluate.exact_shapes(scenario.obstacles), points).min(axis=1)
+
+
+def check(scenario: Scenario, t, theta, targets, sampled_max_error: float):
+    """Judge joint samples under the coupled model: ``(DynamicsCheck, warning lines)``.
+
+    Args:
+      scenario: the planned scenario (its arm, path, obstacles, deflection model, dynamics).
+      t: (n,) sample times, s; theta: (n, 2) the plan's joint angles, rad.
+      targets: (n, 2) the sampled desired path, m (after obstacle avoidance).
+      sampled_max_error: the plan's sampled max tracking error, m (the far-above rule).
+    """
+    t = np.asarray(t, dtype=float)
+    with np.errstate(all="ignore"):  # a diverged simulation is reported, not raised
+        sim, note = simulate(scenario, t, theta, targets)
+        return _judge(scenario, t, sim, note, sampled_max_error)
+
+
+def _judge(scenario: Scenario, t, sim: Simulation, note: str, sampled_max_error: float):
+    opts, arm = scenario.dynamics, scenario.arm
+    motion = _in_motion(t, sim.t)
+    settle = ~motion
+    err = sim.error[motion]
+    believed = planner_model_tip(scenario, sim)[motion] - sim.desired[motion]
+    believed = np.linalg.norm(believed, axis=1)
+    rate = np.abs(sim.theta_dot[:, 0] + sim.theta_dot[:, 1])
+    omega1 = float(np.min(arm.natural_frequencies()))
+    tip_clear = arm_clear = None
+    if scenario.obstacles:
+        exact = evaluate.exact_shapes(scenario.obstacles)
+        tip_clear = evaluate.clearance(exact, sim.tip)
+        arm_clear = arm_clearance(scenario, sim)
+    worst = int(np.nanargmax(np.where(np.isfinite(err), err, np.inf)))
+    record = DynamicsCheck(
+        max_error_m=float(np.max(err)),
+        rms_error_m=float(np.sqrt(np.mean(err**2))),
+        max_error_t_s=float(sim.t[motion][worst]),
+        max_error_between_samples_m=float(np.max(believed)),
+        max_tip_deflection_m=float(np.max(np.abs(sim.w_tip))),
+        residual_vibration_m=float(np.max(np.abs(sim.w_tip[settle]))) if settle.any() else None,
+        peak_torque_Nm=tuple(float(v) for v in np.max(np.abs(sim.torque), axis=0)),
+        max_link_rate_rad_s=float(np.max(rate)),
+        omega1_rad_s=omega1,
+        damping=tuple(float(z) for z in np.broadcast_to(arm.damping, (arm.modes,))),
+        dt_s=float(sim.t[1] - sim.t[0]),
+        settle_s=float(sim.t[-1] - t[-1]),
+        jumps=opts.jumps,
+        min_tip_clearance_m=None if tip_clear is None else float(np.min(tip_clear[motion])),
+        min_arm_clearance_m=None if arm_clear is None else float(np.min(arm_clear[motion])),
+    )
+    lines = _diagnose(scenario, t, sim, record, sampled_max_error, arm_clear)
+    return record, ([note] if note else []) + lines
+
+
+def _diagnose(scenario, t, sim, r: DynamicsCheck, sampled: float, arm_clear) -> list[str]:
+    """One line per way the plan is not good under the coupled model."""
+    opts = scenario.dynamics
+    if not np.all(np.isfinite(sim.eta)):
+        return [
+            "the coupled simulation diverged (non-finite deflection): the step "
+            f"{r.dt_s:.3g} s does not resolve the arm's modes ([dynamics] dt)"
+        ]
+    lines = []
+    far = max(opts.error_tolerance, FAR_RATIO * sampled)
+    if r.max_error_m > far:
+        lines.append(
+            f"under the coupled model (ζ = {r.damping[0]:g}) the tip leaves the path by up to "
+            f"{r.max_error_m:.3g} m (t = {r.max_error_t_s:g} s), {r.max_error_m / sampled:.3g}× "
+            f"the sampled error {sampled:.3g} m: the planner's {scenario.deflection!r} "
+            "deflection model does not hold for this motion"
+        )
+    if r.residual_vibration_m is not None and r.residual_vibration_m > opts.error_tolerance:
+        lines.append(
+            f"after the stop the tip vibrates by up to {r.residual_vibration_m:.3g} m (residual "
+            f"vibration over the {r.settle_s:g} s settle, joints held, ζ = {r.damping[0]:g})"
+        )
+    if r.max_link_rate_rad_s > RATE_LIMIT * r.omega1_rad_s:
+        lines.append(
+            f"link 2 turns at up to {r.max_link_rate_rad_s:.3g} rad/s, above ω1/2 = "
+            f"{RATE_LIMIT * r.omega1_rad_s:.3g} rad/s: outside the coupled model's valid range"
+        )
+    if r.max_tip_deflection_m > DEFLECTION_LIMIT * scenario.arm.L2:
+        lines.append(
+            f"the tip deflects by up to {r.max_tip_deflection_m:.3g} m, over "
+            f"{DEFLECTION_LIMIT:.0%} of L2: a large deflection the linear modal model does not hold"
+        )
+    if arm_clear is not None and t.shape[0] > 3:
+        inside = (sim.t > t[1]) & (sim.t < t[-2]) & (arm_clear < -evaluate.ARM_TOL)
+        if inside.any():
+            first = int(np.argmax(inside))
+            deepest = int(np.argmin(np.where(inside, arm_clear, np.inf)))
+            lines.append(
+                "under the coupled model the arm enters an obstacle between the samples: "
+                f"first at t = {sim.t[first]:.4g} s, deepest {-arm_clear[deepest]:.3g} m at "
+                f"t = {sim.t[deepest]:.4g} s"
+            )
+    return lines
+
+
+__all__ = [
+    "DEFLECTION_LIMIT",
+    "FAR_RATIO",
+    "RATE_LIMIT",
+    "arm_clearance",
+    "check",
+    "fine_desired",
+    "planner_model_tip",
+    "simulate",
+]
