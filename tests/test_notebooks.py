@@ -20,7 +20,12 @@ from jupyter_client.manager import AsyncKernelManager
 from nbclient import NotebookClient
 
 NOTEBOOK_DIR = Path(__file__).resolve().parents[1] / "notebooks"
-EXPECTED = ("01_reproduce_paper.ipynb", "02_weight_sweep.ipynb", "03_obstacles.ipynb")
+EXPECTED = (
+    "01_reproduce_paper.ipynb",
+    "02_weight_sweep.ipynb",
+    "03_obstacles.ipynb",
+    "04_dynamics.ipynb",
+)
 NOTEBOOKS = [NOTEBOOK_DIR / name for name in EXPECTED]
 
 #: Per-cell limit. The slowest cell (the 44-member sweep of notebook 02) takes ~30 s on a busy
@@ -48,7 +53,7 @@ def code_cells(nb):
     return [c for c in nb.cells if c.cell_type == "code"]
 
 
-def test_the_three_notebooks_exist():
+def test_the_four_notebooks_exist():
     found = sorted(p.name for p in NOTEBOOK_DIR.glob("*.ipynb"))
     assert found == sorted(EXPECTED)
 

@@ -25,6 +25,7 @@ import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
+from matplotlib.axes import Axes
 
 from flexgps import plotting
 from flexgps.geometry import obstacles
@@ -430,6 +431,141 @@ def test_pareto_non_finite_and_bad_shapes():
 
 
 # ---------------------------------------------------------------------------------------------
+# Dynamics: the plan under the coupled model.
+
+
+@pytest.fixture(scope="module")
+def synthetic_sim():
+    """The synthetic (rigid-model) plan and its coupled simulation, with the path filled in.
+
+    The arm form of flexgps.simulate knows no path; the synthetic path is linear in t, so linear
+    interpolation of the samples is the exact desired path on the fine grid.
+    """
+    import flexgps
+
+    plan = make_plan()
+    sim = flexgps.simulate(plan.scenario.arm, t=plan.t, theta=plan.theta)
+    sim = jax.tree_util.tree_map(np.asarray, sim)
+    desired = np.stack([np.interp(sim.t, plan.t, c) for c in plan.desired.T], axis=-1)
+    sim = sim._replace(desired=desired, error=np.linalg.norm(sim.tip - desired, axis=-1))
+    return plan, sim
+
+
+@pytest.fixture(scope="module")
+def small_real_plan():
+    """A real paper-line plan (free deflection model) on a tiny GA budget, and its simulation."""
+    import flexgps
+
+    plan = flexgps.plan("paper-line", seed=0, generations=20, points=11)
+    return plan, flexgps.simulate(plan)
+
+
+def test_dynamics_artists_hold_the_simulation(synthetic_sim):
+    from flexgps.planning import sampled_model_error
+
+    plan, sim = synthetic_sim
+    floor = plotting.ERROR_FLOOR
+    sampled = sampled_model_error(plan, sim)
+    axes = plotting.plot_dynamics(plan, sim)
+    assert len(axes) == 3 and all(isinstance(a, Axes) for a in axes)
+    ax_err, ax_w, ax_tau = axes
+    assert ax_err.get_shared_x_axes().joined(ax_err, ax_tau)  # a new figure shares t
+    assert ax_err.get_yscale() == "log"
+    coupled = lines(ax_err, "coupled_error")[0]
+    np.testing.assert_array_equal(coupled.get_xdata(), sim.t)
+    np.testing.assert_array_equal(coupled.get_ydata(), np.maximum(sim.error, floor))
+    np.testing.assert_array_equal(
+        lines(ax_err, "sampled_error")[0].get_ydata(), np.maximum(sampled, floor)
+    )
+    # The sample markers sit at the plan's instants, where the time law passes through θ_k:
+    # under the planner's (rigid) model the error there is the plan's own error, computed by
+    # this test's forward kinematics (float64 round-off of a spline, 1e-12 m).
+    samples = lines(ax_err, "samples")[0]
+    np.testing.assert_array_equal(samples.get_xdata(), plan.t)
+    np.testing.assert_allclose(samples.get_ydata(), np.maximum(plan.error, floor), atol=1e-12)
+    np.testing.assert_array_equal(lines(ax_w, "w_tip")[0].get_ydata(), sim.w_tip)
+    np.testing.assert_array_equal(lines(ax_w, "planner_w_tip")[0].get_xydata()[:, 0], plan.t)
+    np.testing.assert_array_equal(lines(ax_w, "planner_w_tip")[0].get_ydata(), plan.w_tip)
+    for j in (0, 1):
+        torque = lines(ax_tau, f"torque{j + 1}")[0]
+        np.testing.assert_array_equal(torque.get_xdata(), sim.t)
+        np.testing.assert_array_equal(torque.get_ydata(), sim.torque[:, j])
+    for ax in axes:
+        (settle,) = lines(ax, "settle")
+        np.testing.assert_array_equal(settle.get_xdata(), [plan.t[-1], plan.t[-1]])
+    motion = sim.t <= plan.t[-1]
+    assert sim.t[-1] > plan.t[-1] + 1.0  # the default settle time is simulated
+    title = ax_err.get_title()
+    assert title.startswith("synthetic-line")
+    assert f"{sim.error[motion].max():.3g} m coupled" in title
+    assert f"{np.abs(sim.w_tip[~motion]).max():.3g} m" in title
+
+    # Given axes and a floor; the precomputed sampled error is drawn as given.
+    fig, given = plt.subplots(3, 1)
+    out = plotting.plot_dynamics(
+        plan, sim, sampled_error=np.zeros_like(sim.t), axes=given, floor=1e-6
+    )
+    assert list(out) == list(given)
+    np.testing.assert_array_equal(lines(given[0], "sampled_error")[0].get_ydata(), 1e-6)
+    assert np.all(lines(given[0], "coupled_error")[0].get_ydata() >= 1e-6)
+    # A plan without w_tip leaves the planner's deflection out.
+    no_w = dataclasses.replace(plan, w_tip=None)
+    _, ax_w, _ = plotting.plot_dynamics(no_w, sim, sampled_error=sampled)
+    assert lines(ax_w, "planner_w_tip") == [] and len(lines(ax_w, "w_tip")) == 1
+
+
+def test_dynamics_bad_arguments(synthetic_sim):
+    plan, sim = synthetic_sim
+    sampled = np.zeros_like(sim.t)
+    for bad in (0.0, -1e-9, math.nan, math.inf, True, "1e-9"):
+        with pytest.raises(ValueError, match="floor"):
+            plotting.plot_dynamics(plan, sim, sampled_error=sampled, floor=bad)
+    with pytest.raises(ValueError, match="sampled_error"):
+        plotting.plot_dynamics(plan, sim, sampled_error=sampled[:-1])
+    with pytest.raises(ValueError, match="without a path"):
+        plotting.plot_dynamics(plan, sim._replace(error=None, desired=None))
+    with pytest.raises(ValueError, match="sim.torque"):
+        plotting.plot_dynamics(plan, sim._replace(torque=sim.torque[:, :1]), sampled_error=sampled)
+    with pytest.raises(ValueError, match="sim.w_tip"):
+        plotting.plot_dynamics(plan, sim._replace(w_tip=sim.w_tip[None]), sampled_error=sampled)
+    short = sim._replace(**{f: getattr(sim, f)[:100] for f in ("t", "error", "w_tip", "torque")})
+    with pytest.raises(ValueError, match="not this plan's simulation"):
+        plotting.plot_dynamics(plan, short, sampled_error=sampled[:100])
+    with pytest.raises(TypeError, match="Simulation"):
+        plotting.plot_dynamics(plan, {"t": sim.t}, sampled_error=sampled)
+    fig, two = plt.subplots(2, 1)
+    for bad in (two, "axes", [two[0], two[1], "ax"]):
+        with pytest.raises(TypeError, match="axes"):
+            plotting.plot_dynamics(plan, sim, sampled_error=sampled, axes=bad)
+    with pytest.raises(TypeError, match="'t'"):
+        plotting.plot_dynamics(types.SimpleNamespace(theta=plan.theta), sim)
+
+
+def test_dynamics_of_a_real_plan(small_real_plan):
+    from flexgps.planning import sampled_model_error
+
+    plan, sim = small_real_plan
+    ax_err, ax_w, ax_tau = plotting.plot_dynamics(plan)  # simulated and judged here
+    floor = plotting.ERROR_FLOOR
+    np.testing.assert_array_equal(
+        lines(ax_err, "coupled_error")[0].get_ydata(), np.maximum(sim.error, floor)
+    )
+    np.testing.assert_array_equal(
+        lines(ax_err, "sampled_error")[0].get_ydata(),
+        np.maximum(sampled_model_error(plan, sim), floor),
+    )
+    np.testing.assert_array_equal(lines(ax_tau, "torque2")[0].get_ydata(), sim.torque[:, 1])
+    np.testing.assert_array_equal(lines(ax_w, "planner_w_tip")[0].get_ydata(), plan.w_tip)
+    # The title's figures are the plan's own coupled-model record.
+    title = ax_err.get_title()
+    assert title.startswith("paper-line\n")
+    assert f"{plan.dynamics.max_error_m:.3g} m coupled" in title
+    assert f"{plan.dynamics.residual_vibration_m:.3g} m" in title
+    assert f"{plan.dynamics.max_error_between_samples_m:.3g} m sampled" in title
+    assert "'free'" in lines(ax_err, "sampled_error")[0].get_label()
+
+
+# ---------------------------------------------------------------------------------------------
 # Saving.
 
 
@@ -440,11 +576,20 @@ def png_size(path: Path) -> tuple[int, int]:
     return struct.unpack(">II", data[16:24])
 
 
-def test_save_plan_figures_writes_valid_pngs(tmp_path):
+def test_save_plan_figures_writes_valid_pngs(tmp_path, synthetic_sim, monkeypatch):
+    import flexgps.planning
+
     plan = make_plan(obstacle_list=all_kinds())
+    _, sim = synthetic_sim  # the obstacles change no trajectory: the same simulation
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("save_plan_figures simulated although given the simulation")
+
+    monkeypatch.setattr(flexgps.planning, "simulate", no_simulation)
     before = plt.get_fignums()
     out = tmp_path / "run" / "figs"  # created on demand
-    paths = plotting.save_plan_figures(plan, out)
+    paths = plotting.save_plan_figures(plan, out, simulation=sim)
+    assert "dynamics" in plotting.FIGURES
     assert tuple(paths) == plotting.FIGURES
     assert sorted(os.listdir(out)) == sorted(f"{n}.png" for n in plotting.FIGURES)  # no temps
     for name, path in paths.items():

@@ -1,10 +1,12 @@
 """Figures like the paper's: arm configurations, joint angles, tracking error, convergence, Pareto.
 
-One function per figure (paper Figs. 2–7 and 10–15; DESIGN §7). Each draws on a Matplotlib
-``Axes`` (a new figure through :func:`matplotlib.pyplot.subplots` when ``ax`` is None) and returns
-it, so figures compose and tests can inspect the artists. Every artist that carries data has a
-``gid`` (``"arm"``, ``"desired"``, ``"tip"``, ``"obstacle"``, ``"approximation"``, ``"margin"``,
-``"theta1"``, ``"error"``, ``"ga_error"``, ...) so it can be found without relying on draw order.
+One function per figure (paper Figs. 2–7 and 10–15; DESIGN §7), and :func:`plot_dynamics`, the
+plan under the coupled rigid–flexible model (DESIGN §9) on three stacked axes. Each draws on
+Matplotlib ``Axes`` (a new figure through :func:`matplotlib.pyplot.subplots` when ``ax`` is None)
+and returns them, so figures compose and tests can inspect the artists. Every artist that carries
+data has a ``gid`` (``"arm"``, ``"desired"``, ``"tip"``, ``"obstacle"``, ``"approximation"``,
+``"margin"``, ``"theta1"``, ``"error"``, ``"ga_error"``, ``"coupled_error"``, ...) so it can be
+found without relying on draw order.
 :func:`save_plan_figures` writes one plan's PNGs on the Agg canvas, outside pyplot;
 :func:`save_figure` writes any figure atomically.
 
@@ -15,15 +17,18 @@ imports Matplotlib; nothing else in flexgps does.
 
 from flexgps.plotting._arm import plot_configuration
 from flexgps.plotting._common import LOG_RATIO
+from flexgps.plotting._dynamics import ERROR_FLOOR, plot_dynamics
 from flexgps.plotting._pareto import plot_pareto
 from flexgps.plotting._save import FIGURES, save_figure, save_plan_figures
 from flexgps.plotting._series import plot_convergence, plot_joint_angles, plot_tracking_error
 
 __all__ = [
+    "ERROR_FLOOR",
     "FIGURES",
     "LOG_RATIO",
     "plot_configuration",
     "plot_convergence",
+    "plot_dynamics",
     "plot_joint_angles",
     "plot_pareto",
     "plot_tracking_error",

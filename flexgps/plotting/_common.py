@@ -16,6 +16,7 @@ _SIZES = {
     "joint_angles": (7.0, 4.2),
     "tracking_error": (7.0, 4.2),
     "convergence": (7.0, 4.2),
+    "dynamics": (7.0, 8.4),
 }
 
 #: A y axis goes logarithmic (``log=None``) when its positive values span at least this ratio.

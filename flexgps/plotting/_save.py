@@ -11,10 +11,11 @@ from matplotlib.figure import Figure
 
 from flexgps.plotting._arm import plot_configuration
 from flexgps.plotting._common import _SIZES
+from flexgps.plotting._dynamics import plot_dynamics
 from flexgps.plotting._series import plot_convergence, plot_joint_angles, plot_tracking_error
 
 #: The figures written by :func:`save_plan_figures`, in order (file name = name + ".png").
-FIGURES = ("configuration", "joint_angles", "tracking_error", "convergence")
+FIGURES = ("configuration", "joint_angles", "tracking_error", "convergence", "dynamics")
 
 
 def _atomic_binary(path: Path):
@@ -55,10 +56,11 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, dpi: float = 120) -> Pa
     return path
 
 
-def _new_figure(size: tuple[float, float]) -> tuple[Figure, Axes]:
+def _new_figure(size: tuple[float, float], rows: int = 1) -> tuple[Figure, Axes]:
+    """A figure on the Agg canvas, with one Axes or (``rows`` > 1) an array of stacked Axes."""
     fig = Figure(figsize=size, layout="constrained")
     FigureCanvasAgg(fig)
-    return fig, fig.add_subplot()
+    return fig, fig.add_subplot() if rows == 1 else fig.subplots(rows, 1, sharex=True)
 
 
 def save_plan_figures(
@@ -68,22 +70,26 @@ def save_plan_figures(
     dpi: float = 120,
     instants: int = 10,
     exaggeration: float = 1.0,
+    simulation=None,
 ) -> dict[str, Path]:
     """Write the PNGs of one plan into ``out_dir`` (created if needed), each atomically.
 
     Files: ``configuration.png`` (:func:`plot_configuration`), ``joint_angles.png``,
-    ``tracking_error.png``, ``convergence.png``. Figures are drawn on the Agg canvas, outside
-    pyplot, and released when done.
+    ``tracking_error.png``, ``convergence.png`` and ``dynamics.png`` (:func:`plot_dynamics`,
+    three stacked panels). Figures are drawn on the Agg canvas, outside pyplot, and released
+    when done. All are drawn before any file is written, so a bad argument writes nothing.
 
     Args:
       plan: a :class:`flexgps.planning.Plan`.
       out_dir: output directory.
       dpi: resolution of the PNGs.
       instants, exaggeration: passed to :func:`plot_configuration`.
+      simulation: ``flexgps.simulate(plan)`` when already computed (the CLI writes it to
+        ``dynamics.csv`` too); None simulates the plan here.
 
     Returns:
       ``{"configuration": Path, "joint_angles": Path, "tracking_error": Path,
-      "convergence": Path}``.
+      "convergence": Path, "dynamics": Path}``.
     """
     out = Path(out_dir)
     drawers = {
@@ -93,11 +99,13 @@ def save_plan_figures(
         "joint_angles": lambda ax: plot_joint_angles(plan, ax),
         "tracking_error": lambda ax: plot_tracking_error(plan, ax),
         "convergence": lambda ax: plot_convergence(plan, ax),
+        "dynamics": lambda axes: plot_dynamics(plan, simulation, axes=axes),
     }
-    # Draw everything first, so bad arguments fail before any file is written.
+    # Draw everything first, so bad arguments fail before any file is written (the dynamics
+    # figure, which may simulate, last).
     figures = {}
     for name in FIGURES:
-        fig, ax = _new_figure(_SIZES[name])
+        fig, ax = _new_figure(_SIZES[name], rows=3 if name == "dynamics" else 1)
         drawers[name](ax)
         figures[name] = fig
     out.mkdir(parents=True, exist_ok=True)
