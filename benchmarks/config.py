@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-SECTIONS = ("fitness", "ga", "planner", "cli", "peers")
+SECTIONS = ("fitness", "ga", "planner", "simulator", "cli", "peers")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -25,6 +25,7 @@ class Config:
     cli_args: tuple[str, ...]  # extra `flexgps run` arguments
     peer_generations: int  # evosax / pymoo / flexgps on the same problem
     peer_seeds: int  # independent runs for the best-fitness statistics
+    simulator_batches: tuple[int, ...]  # trajectories per coupled-simulator call
 
 
 def config(quick: bool) -> Config:
@@ -44,6 +45,7 @@ def config(quick: bool) -> Config:
             cli_args=("--generations", "20", "--points", "11"),
             peer_generations=50,
             peer_seeds=2,
+            simulator_batches=(1, 8),
         )
     return Config(
         quick=False,
@@ -60,4 +62,5 @@ def config(quick: bool) -> Config:
         cli_args=(),
         peer_generations=200,
         peer_seeds=5,
+        simulator_batches=(1, 10, 100),
     )

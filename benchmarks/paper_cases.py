@@ -69,26 +69,30 @@ def sweep_table(csv_path: Path) -> list[str]:
     return rows
 
 
-def dynamics_table(free_plan, rigid_plan) -> list[str]:
-    """Peak and residual coupled tip deflection of two paper-line plans (10 s, 2 s settle)."""
-    import flexgps
+def dynamics_table(plans, rigid, smooth) -> list[str]:
+    """The four cases judged under the coupled model (DESIGN §9; ζ = 0.01, 2 s settle).
+
+    ``plans``: the paper's plans; ``rigid``: the same cases planned with the rigid model;
+    ``smooth``: rigid and timed rest-to-rest. Errors in mm, over the motion; residual = peak
+    |w(L2)| over the settle time with the joints held.
+    """
+
+    def mm(value) -> str:
+        return f"{1e3 * value:.3g}"
 
     rows = [
-        "| plan | ζ | velocity jumps | peak coupled w(L2) (mm) | residual, settle (mm) "
-        "| sampled error (m) |",
-        "|---|---|---|---|---|---|",
+        "| scenario | sampled error (mm) | coupled error (mm) | residual (mm) "
+        "| rigid plan: coupled (mm) | residual (mm) | rigid + smooth timing: coupled (mm) "
+        "| residual (mm) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    for label, p in (("paper (free vibration)", free_plan), ("rigid model", rigid_plan)):
-        for zeta in (0.05, 0.01):
-            arm = p.scenario.arm.replace(damping=zeta)
-            for jumps in (True, False):
-                sim = flexgps.simulate(arm, t=p.t, theta=p.theta, settle=2.0, jumps=jumps)
-                w = np.abs(np.asarray(sim.w_tip))
-                after = np.asarray(sim.t) > p.t[-1]
-                rows.append(
-                    f"| {label} | {zeta} | {'on' if jumps else 'off'} | {1e3 * w.max():.2f} "
-                    f"| {1e3 * w[after].max():.2f} | {p.summary['max_error_m']:.1e} |"
-                )
+    for name, p in plans.items():
+        d, r, m = p.dynamics, rigid[name].dynamics, smooth[name].dynamics
+        rows.append(
+            f"| `{name}` | {mm(p.summary['max_error_m'])} | {mm(d.max_error_m)} "
+            f"| {mm(d.residual_vibration_m)} | {mm(r.max_error_m)} | {mm(r.residual_vibration_m)} "
+            f"| {mm(m.max_error_m)} | {mm(m.residual_vibration_m)} |"
+        )
     return rows
 
 
@@ -99,7 +103,8 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--dynamics",
         action="store_true",
-        help="also the peak coupled tip deflection of the paper-line plans (DESIGN §9)",
+        help="also the four cases under the coupled model, planned free, rigid and rigid + "
+        "smooth timing (DESIGN §9)",
     )
     args = parser.parse_args(argv)
 
@@ -110,6 +115,7 @@ def main(argv=None) -> int:
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", flexgps.geometry.obstacles.EndpointInsideWarning)
+        warnings.simplefilter("ignore", flexgps.PlanWarning)  # printed below, one line each
         plans = {name: flexgps.plan(name, seed=0) for name in CASES}
     print("\n".join(case_table(plans)))
     for name, p in plans.items():
@@ -134,12 +140,16 @@ def main(argv=None) -> int:
         print()
         print("\n".join(sweep_table(args.sweep)))
     if args.dynamics:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", flexgps.geometry.obstacles.EndpointInsideWarning)
+            warnings.simplefilter("ignore", flexgps.PlanWarning)  # the table says it
+            rigid = {name: flexgps.plan(name, seed=0, deflection="rigid") for name in CASES}
+            smooth = {
+                name: flexgps.plan(name, seed=0, deflection="rigid", timing="smooth")
+                for name in CASES
+            }
         print()
-        print(
-            "\n".join(
-                dynamics_table(plans["paper-line"], flexgps.plan("paper-line", deflection="rigid"))
-            )
-        )
+        print("\n".join(dynamics_table(plans, rigid, smooth)))
     return 0
 
 

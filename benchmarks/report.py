@@ -188,6 +188,34 @@ def render(doc: dict[str, Any]) -> str:
             ],
         )
 
+    lines += ["", "### Coupled simulator (paper-line samples, 10 s + 2 s settle, float64)", ""]
+    state = _section_state(doc, "simulator")
+    if state:
+        lines.append(f"_{state}_")
+    else:
+        rows = [
+            [
+                str(r["members"]),
+                str(r["steps"]),
+                _num(r["compile_s"]),
+                _spread(r["warm"]),
+                _num(r["ms_per_trajectory_second"]),
+                "—" if r["batch_over_single"] is None else _num(r["batch_over_single"]),
+            ]
+            for r in doc["sections"]["simulator"]["rows"]
+        ]
+        lines += _table(
+            [
+                "trajectories",
+                "RK4 steps",
+                "compile, s",
+                "warm call, s",
+                "ms per trajectory-second",
+                "per trajectory vs batch 1",
+            ],
+            rows,
+        )
+
     lines += ["", "### CLI start (`flexgps run paper-line`, float64, fresh process)", ""]
     state = _section_state(doc, "cli")
     if state:

@@ -29,6 +29,7 @@ MODULES = {
     "fitness": "benchmarks.fitness_loop",
     "ga": "benchmarks.ga_generation",
     "planner": "benchmarks.planner_bench",
+    "simulator": "benchmarks.simulator_bench",
     "cli": "benchmarks.cli_start",
     "peers": "benchmarks.peers",
 }

@@ -103,6 +103,17 @@ def test_quick_fitness_section(quick_doc):
         assert r["jax_over_python"] > 0
 
 
+def test_quick_simulator_section(quick_doc):
+    sim = quick_doc["sections"]["simulator"]
+    assert [r["members"] for r in sim["rows"]] == list(config(True).simulator_batches)
+    for r in sim["rows"]:
+        _positive_time(r["warm"])
+        assert r["finite"] and r["steps"] == 5880 and r["simulated_s"] == pytest.approx(12.0)
+        per = r["warm"]["median_s"] / (r["members"] * r["simulated_s"]) * 1e3
+        assert r["ms_per_trajectory_second"] == pytest.approx(per)
+    assert sim["rows"][0]["batch_over_single"] == pytest.approx(1.0)
+
+
 def test_quick_other_sections(quick_doc):
     s = quick_doc["sections"]
     ga = s["ga"]
