@@ -11,7 +11,8 @@ import pytest
 import flexgps
 from flexgps.geometry import obstacles
 from flexgps.planning import toml
-from flexgps.planning.scenarios import BUILTIN, ScenarioError, build_path
+from flexgps.planning.builtins import BUILTIN
+from flexgps.planning.scenarios import ScenarioError, build_path
 from flexgps.planning.toml import load_scenario
 
 EXAMPLE = """
@@ -60,8 +61,11 @@ def write(tmp_path, text, name="case.toml"):
     return path
 
 
-def test_builtins_are_the_papers_cases():
-    assert set(BUILTIN) == {"paper-line", "paper-circle", "paper-obstacle-1", "paper-obstacle-2"}
+PAPER = ("paper-line", "paper-circle", "paper-obstacle-1", "paper-obstacle-2")
+
+
+def test_builtins_are_the_papers_cases_and_the_fast_ones():
+    assert set(BUILTIN) == {*PAPER, "fast-line", "fast-circle", "fast-obstacle"}
     line = load_scenario("paper-line")
     assert (line.path.start, line.path.end) == ((0.8, 0.8), (0.3, 0.3))
     np.testing.assert_allclose(np.degrees(line.theta0), (60.0, 90.0))
@@ -70,7 +74,7 @@ def test_builtins_are_the_papers_cases():
     np.testing.assert_allclose(np.degrees(circle.theta0), (60.0, -90.0))
     o2 = load_scenario("paper-obstacle-2")
     assert isinstance(o2.obstacles[1], obstacles.Triangle)
-    for sc in BUILTIN.values():
+    for sc in (BUILTIN[name] for name in PAPER):
         assert sc.c1 == 0.3 and sc.path.duration == 10.0 and sc.path.points == 51
         assert sc.arm == flexgps.Arm()
         assert sc.planner.ga.population_size == 100 and sc.planner.ga.generations == 200

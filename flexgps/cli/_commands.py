@@ -50,12 +50,12 @@ def check_output_folder(out: Path) -> None:
 
 
 def cmd_scenarios(args) -> int:
-    from flexgps.planning import scenarios, toml
+    from flexgps.planning import builtins, toml
 
     if args.schema:
         print("\n".join(toml.schema_lines()))
         return 0
-    for name, sc in scenarios.BUILTIN.items():
+    for name, sc in builtins.BUILTIN.items():
         print(f"{name:<18} {sc.description}")
     return 0
 

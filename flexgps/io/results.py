@@ -40,6 +40,7 @@ def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
             "summary": summary,
             "warnings": list(plan.warnings),
             "dynamics": plan.dynamics,
+            "inversion": plan.inversion,
             "oracle": {
                 "gap_rad": plan.oracle.gap,
                 "branch": plan.oracle.branch,

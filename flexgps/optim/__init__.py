@@ -1,11 +1,12 @@
-"""Robot-agnostic optimisers: a MATLAB-faithful GA and a compass-poll pattern search.
+"""Robot-agnostic optimisers: a MATLAB-faithful GA, a compass-poll pattern search and a
+Levenberg–Marquardt least-squares solver (the coupled planner's inversion).
 
-Both share one exit-reason table (:class:`ExitReason`, :data:`EXIT_REASONS`, the same
+All share one exit-reason table (:class:`ExitReason`, :data:`EXIT_REASONS`, the same
 :data:`RUNNING` code, :data:`NOT_RUN` for a skipped optimiser) and one NaN/±inf policy
 (:func:`sanitize`).
 """
 
-from flexgps.optim import ga, pattern_search
+from flexgps.optim import ga, least_squares, pattern_search
 from flexgps.optim._exits import (
     EXIT_REASONS,
     NOT_RUN,
@@ -22,6 +23,7 @@ __all__ = [
     "RUNNING",
     "ExitReason",
     "ga",
+    "least_squares",
     "matlab_exitflag",
     "matlab_exitflags",
     "pattern_search",

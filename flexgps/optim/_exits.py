@@ -24,7 +24,8 @@ __all__ = [
 class ExitReason(enum.IntEnum):
     """Why an optimiser stopped: the ``exit_reason`` int32 of every state and result.
 
-    The codes are flexgps's own, the same for the GA and the pattern search (MATLAB's
+    The codes are flexgps's own, the same for the GA, the pattern search and the least-squares
+    solver (MATLAB's
     ``exitflag`` numbers collide between ``ga`` and ``patternsearch``, so they cannot be the
     keys; :func:`matlab_exitflag` gives them). ``RUNNING`` marks a state that has not stopped;
     ``NOT_RUN`` (0, what a zero-filled buffer holds) marks an optimiser that was skipped, e.g.
@@ -43,6 +44,9 @@ class ExitReason(enum.IntEnum):
     MAX_FUNCTION_EVALUATIONS   6    pattern_search          ``MaxFunctionEvaluations`` spent
     OBJECTIVE_UNBOUNDED        7    both                    the best value is −inf
     X0_INFEASIBLE              8    pattern_search          ``x0`` outside the bounds
+    COST_TOLERANCE             9    least_squares           relative cost decrease <= tol
+    NO_DESCENT                10    least_squares           no damped step lowers the cost
+    NON_FINITE                11    least_squares           the residual at x0 is not finite
     ========================  ====  ======================  ==================================
     """
 
@@ -56,6 +60,9 @@ class ExitReason(enum.IntEnum):
     MAX_FUNCTION_EVALUATIONS = 6
     OBJECTIVE_UNBOUNDED = 7
     X0_INFEASIBLE = 8
+    COST_TOLERANCE = 9
+    NO_DESCENT = 10
+    NON_FINITE = 11
 
 
 #: Exit code -> name (``EXIT_REASONS[int(result.exit_reason)]``), the whole shared table.

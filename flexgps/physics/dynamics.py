@@ -57,8 +57,11 @@ __all__ = [
     "mass_matrix",
     "modal_acceleration",
     "potential",
+    "Grid",
+    "grid",
     "simulate",
     "step_size",
+    "trajectory",
     "velocity_terms",
 ]
 
@@ -277,6 +280,64 @@ def _grid(t: np.ndarray, dt_max: float) -> tuple[int, float]:
     return n, duration / n
 
 
+class Grid(NamedTuple):
+    """The fine grid of a simulation, set up at Python level (:func:`grid`).
+
+    Attributes:
+      knots: (n,) float64 sample times, s; R: (n, n) float64 the time law's matrix
+        (:func:`flexgps.physics._timelaw.not_a_knot_matrix`).
+      step: the RK4 step, s; n_motion, n_settle: steps of the motion and of the settle.
+    """
+
+    knots: np.ndarray
+    R: np.ndarray
+    step: float
+    n_motion: int
+    n_settle: int
+
+    @property
+    def steps(self) -> int:
+        return self.n_motion + self.n_settle
+
+
+def grid(arm, t, *, dt=None, settle: float = 2.0) -> Grid:
+    """The checked grid of :func:`simulate` (arguments as there)."""
+    knots = np.asarray(t, dtype=np.float64)
+    R = _timelaw.not_a_knot_matrix(knots)
+    settle = checks.real(settle, "simulate: settle", minimum=0.0, unit="s")
+    dt_max = step_size(arm) if dt is None else checks.real(dt, "simulate: dt", positive=True)
+    n_motion, step = _grid(knots, dt_max)
+    n_settle = math.ceil(settle / step * (1.0 - 1e-12)) if settle > 0 else 0
+    return Grid(knots, R, step, n_motion, n_settle)
+
+
+def trajectory(
+    coef: Coefficients, g: Grid, theta, *, steps: int | None = None, jumps: bool = True, eta0=None
+):
+    """The pure simulation of joint samples ``theta`` (n, 2) on grid ``g`` from rest.
+
+    Traceable and differentiable in ``theta`` and in ``coef``'s arrays (the coupled planner
+    differentiates the fine-grid tip through it with ``jax.jacfwd``). ``g``'s fields may be
+    traced too (a program then serves every grid of the same length), except the number of
+    steps: ``steps`` (static; default ``g.steps``, which needs a concrete ``g``). ``coef`` in
+    the dtype wanted (e.g. ``jax.tree.map(jnp.asarray, coefficients(arm))``); ``eta0`` (m,)
+    defaults to 0 (undeformed).
+    """
+    dtype = jnp.result_type(theta)
+    eta0 = jnp.zeros_like(coef.omega) if eta0 is None else jnp.asarray(eta0, dtype)
+    return _trajectory(
+        coef,
+        jnp.asarray(g.knots, dtype),
+        jnp.asarray(g.R, dtype),
+        theta,
+        eta0,
+        jnp.asarray(g.step, dtype),
+        jnp.asarray(g.n_motion),
+        steps=g.steps if steps is None else int(steps),
+        jumps=bool(jumps),
+    )
+
+
 def simulate(
     arm, t, theta, *, dt=None, settle: float = 2.0, eta0=None, jumps: bool = True
 ) -> Simulation:
@@ -297,8 +358,7 @@ def simulate(
     Returns:
       A :class:`Simulation` in the dtype of ``theta`` (float64 under x64 for Python floats).
     """
-    knots = np.asarray(t, dtype=np.float64)
-    R = _timelaw.not_a_knot_matrix(knots)
+    knots, R, step, n_motion, n_settle = grid(arm, t, dt=dt, settle=settle)
     theta = jnp.asarray(theta)
     theta = theta.astype(jnp.result_type(theta, 1.0))
     if theta.ndim not in (2, 3) or theta.shape[-2:] != (knots.shape[0], 2):
@@ -306,10 +366,6 @@ def simulate(
             f"simulate: theta must have shape (n, 2) or (P, n, 2) with n = {knots.shape[0]}, "
             f"got {tuple(theta.shape)}"
         )
-    settle = checks.real(settle, "simulate: settle", minimum=0.0, unit="s")
-    dt_max = step_size(arm) if dt is None else checks.real(dt, "simulate: dt", positive=True)
-    n_motion, step = _grid(knots, dt_max)
-    n_settle = math.ceil(settle / step * (1.0 - 1e-12)) if settle > 0 else 0
     dtype = theta.dtype
     coef = jax.tree.map(lambda v: jnp.asarray(v, dtype=dtype), coefficients(arm))
     m = int(coef.omega.shape[0])

@@ -4,14 +4,24 @@ Data flows one way: scenario → :mod:`.problem` (checked arrays) → the compil
 (:func:`plan_arrays`) → :mod:`.evaluate` (oracle, clearances) → :class:`Plan` / sweep results.
 """
 
-from flexgps.planning import coupled, evaluate, fitness, problem, records, scenarios, toml
+from flexgps.planning import (
+    builtins,
+    coupled,
+    evaluate,
+    fitness,
+    inversion,
+    problem,
+    records,
+    scenarios,
+    toml,
+)
 from flexgps.planning._core import PointTrace, plan_arrays
 from flexgps.planning._plan import Plan, PlanWarning, plan
 from flexgps.planning._sweep import SweepResult, sweep
+from flexgps.planning.builtins import BUILTIN
 from flexgps.planning.options import DynamicsOptions, PlannerOptions
 from flexgps.planning.problem import Problem
 from flexgps.planning.scenarios import (
-    BUILTIN,
     PathSpec,
     Scenario,
     ScenarioError,
@@ -35,9 +45,11 @@ __all__ = [
     "SweepResult",
     "apply_overrides",
     "build_path",
+    "builtins",
     "coupled",
     "evaluate",
     "fitness",
+    "inversion",
     "load_scenario",
     "plan",
     "plan_arrays",

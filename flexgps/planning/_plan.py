@@ -18,7 +18,7 @@ import numpy as np
 
 from flexgps.optim import ga
 from flexgps.optim import pattern_search as ps
-from flexgps.planning import coupled, evaluate
+from flexgps.planning import coupled, evaluate, inversion
 from flexgps.planning._compile import compiled_plan
 from flexgps.planning._core import PointTrace
 from flexgps.planning.problem import Prepared, prepare, problem_arrays
@@ -26,6 +26,7 @@ from flexgps.planning.records import (
     Clearance,
     DynamicsCheck,
     GAStage,
+    InversionStage,
     OracleCheck,
     PatternSearchStage,
 )
@@ -56,6 +57,9 @@ class Plan:
       ga, pattern_search, oracle, clearance: the stage records (:mod:`.records`).
       dynamics: the plan judged under the coupled model on a fine grid
         (:class:`~.records.DynamicsCheck`, :mod:`flexgps.planning.coupled`).
+      inversion: the coupled planner's inversion (:class:`~.records.InversionStage`), None for
+        the 'free' and 'rigid' models. With 'coupled', ``w_tip``, ``tip`` and ``error`` are the
+        coupled model's at the samples.
       warnings: one line per thing that is not good about this plan (a sampled error above
         :func:`flexgps.planning.evaluate.error_threshold`, pattern-search limits hit, elbow
         branch flips, an endpoint or a link inside an obstacle, a coupled error far above the
@@ -77,6 +81,7 @@ class Plan:
     oracle: OracleCheck
     clearance: Clearance
     dynamics: DynamicsCheck
+    inversion: InversionStage | None
     warnings: tuple[str, ...]
     compile_time_s: float
     run_time_s: float
@@ -166,6 +171,12 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
     s = prep.scenario
     tr = jax.tree_util.tree_map(np.asarray, trace)
     theta = tr.theta.astype(float)
+    stage = None
+    if s.deflection == "coupled":  # the rigid plan, inverted through the coupled model
+        t0 = time.perf_counter()
+        theta, stage = inversion.invert(s, prep.t, theta, prep.targets)
+        stage = dataclasses.replace(stage, time_s=time.perf_counter() - t0)
+        prep = prep._replace(w_tips=_sampled_deflection(s, prep, theta))
     tip = np.asarray(evaluate.tip_position(theta, prep.w_tips, s.arm.L1, s.arm.L2))
     error = np.linalg.norm(tip - prep.targets, axis=-1)
     prev = np.concatenate([np.asarray(s.theta0)[None], theta[:-1]], axis=0)
@@ -185,6 +196,8 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
     threshold = evaluate.error_threshold(
         s.planner.pattern_search.mesh_tolerance, s.arm.L1, s.arm.L2
     )
+    if stage is not None:  # its samples trade the error for the motion: judged by the tolerance
+        threshold = max(threshold, s.dynamics.error_tolerance)
     messages += evaluate.diagnose(
         prep.t, error, ps_stage.exit, int(flips), threshold=threshold, hybrid=s.planner.hybrid
     )
@@ -195,6 +208,8 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
             f"first t = {prep.t[first]:g} s (depth {-arm_clear[first]:.3g} m); like the paper, "
             "flexgps keeps only the tip out of obstacles"
         )
+    if stage is not None:
+        messages += inversion.diagnose(stage)
     dynamics, lines = coupled.check(s, prep.t, theta, prep.targets, float(np.max(error)))
     messages += lines
     return Plan(
@@ -212,10 +227,20 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
         oracle=OracleCheck(gap=gap, branch=branch, flips=int(flips)),
         clearance=clear,
         dynamics=dynamics,
+        inversion=stage,
         warnings=tuple(messages),
         compile_time_s=float(compile_s),
         run_time_s=float(run_s),
     )
+
+
+def _sampled_deflection(s: Scenario, prep: Prepared, theta) -> np.ndarray:
+    """(n,) w(L2, t_k) of the coupled simulation of ``theta`` at the sample instants, m."""
+    sim, _ = coupled.simulate(s, prep.t, theta, prep.targets)
+    k = np.clip(np.searchsorted(sim.t, prep.t - 1e-9), 0, sim.t.shape[0] - 1)
+    if not np.allclose(sim.t[k], prep.t, rtol=0.0, atol=1e-9):
+        raise RuntimeError("the simulation grid does not hold the sample instants")
+    return np.asarray(sim.w_tip[k], dtype=float)
 
 
 def check_seed(seed) -> int:

@@ -17,7 +17,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from flexgps.geometry import obstacles
-from flexgps.optim import ga
+from flexgps.optim import ga, least_squares
 from flexgps.optim import pattern_search as ps
 from flexgps.physics.arm import Arm
 from flexgps.planning.options import DynamicsOptions, PlannerOptions
@@ -150,7 +150,8 @@ def schema() -> dict[str, dict[str, Key]]:
         },
         "ga": {**_keys_of(ga.GAOptions), **_keys_of(ga.GAParams)},
         "pattern_search": _keys_of(ps.PSOptions),
-        "planner": _keys_of(PlannerOptions, exclude=("ga", "pattern_search")),
+        "planner": _keys_of(PlannerOptions, exclude=("ga", "pattern_search", "inversion")),
+        "inversion": _keys_of(least_squares.LMOptions),
         "dynamics": _keys_of(DynamicsOptions),
     }
 

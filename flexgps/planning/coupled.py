@@ -99,7 +99,10 @@ def simulate(scenario: Scenario, t, theta, targets, **overrides) -> tuple[Simula
 
 def planner_model_tip(scenario: Scenario, sim: Simulation) -> np.ndarray:
     """(T, 2) the tip the planner believes in at the fine instants: the time law's θ(t) with the
-    planner's own deflection model (free vibration or rigid) at the same instants, m."""
+    planner's own deflection model (free vibration or rigid) at the same instants, m. The
+    coupled planner's own model is the coupled one: its tip is the simulation's."""
+    if scenario.deflection == "coupled":
+        return np.asarray(sim.tip)
     arm = scenario.arm
     defl = deflection.make_deflection(
         arm, scenario.deflection, scenario.w0, delta0=scenario.delta0, mode=scenario.mode

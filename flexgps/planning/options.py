@@ -6,7 +6,7 @@ import dataclasses
 import functools
 
 from flexgps import _checks as checks
-from flexgps.optim import ga
+from flexgps.optim import ga, least_squares
 from flexgps.optim import pattern_search as ps
 
 METHODS = ("sequential", "whole-path")
@@ -32,6 +32,8 @@ class PlannerOptions:
         1.9 µm (line) and 1.8 to 1.7 µm (circle) at an unchanged ΣDj, no branch flips and no
         measurable time (the GA's 200 generations dominate); 8 gain 0.26 µm more on the circle
         only. 1 is MATLAB's HybridFcn (the GA's best only).
+      inversion: the coupled planner's Levenberg–Marquardt options
+        (:class:`flexgps.optim.least_squares.LMOptions`; used with ``deflection = "coupled"``).
     """
 
     method: str = "sequential"
@@ -40,6 +42,7 @@ class PlannerOptions:
     pattern_search: ps.PSOptions = dataclasses.field(default_factory=ps.PSOptions)
     hybrid: bool = True
     ps_starts: int = 4
+    inversion: least_squares.LMOptions = dataclasses.field(default_factory=least_squares.LMOptions)
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -54,6 +57,11 @@ class PlannerOptions:
             raise TypeError(
                 "planner pattern_search must be a flexgps.pattern_search.PSOptions, "
                 f"got {type(self.pattern_search).__name__}"
+            )
+        if not isinstance(self.inversion, least_squares.LMOptions):
+            raise TypeError(
+                "planner inversion must be a flexgps.optim.least_squares.LMOptions, "
+                f"got {type(self.inversion).__name__}"
             )
         if not isinstance(self.hybrid, bool):
             raise TypeError(f"planner hybrid must be a bool, got {self.hybrid!r}")
@@ -76,8 +84,8 @@ class DynamicsOptions:
 
     Attributes:
       settle: time the joints are held after the motion, s, over which the residual vibration
-        is measured (default 2 s: at ζ = 0.05 mode 1 of the paper's link decays by
-        e^{−ζω1·2 s} ≈ 0.25 in that time, so the peak is in the window).
+        is measured (default 2 s: 4.4 periods of mode 1 of the paper's link, 2.2 Hz; the
+        residual's peak comes within the first).
       dt: the largest simulation step, s; default (unset) ω_max·dt = 0.5 for the highest
         retained mode (RK4; 2.06 ms for the paper's arm, DESIGN §9).
       jumps: the arm starts at rest and stops held, so a time law that starts or ends moving

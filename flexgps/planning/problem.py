@@ -15,7 +15,7 @@ import numpy as np
 
 from flexgps.optim import ga
 from flexgps.physics import deflection, kinematics
-from flexgps.planning.scenarios import Scenario, build_path
+from flexgps.planning.scenarios import Scenario, build_path, sampling_model
 from flexgps.planning.toml import load_scenario
 
 
@@ -67,7 +67,11 @@ def prepare(scenario: Scenario | str) -> Prepared:
             )
     arm = scenario.arm
     defl = deflection.make_deflection(
-        arm, scenario.deflection, scenario.w0, delta0=scenario.delta0, mode=scenario.mode
+        arm,
+        sampling_model(scenario.deflection),
+        scenario.w0,
+        delta0=scenario.delta0,
+        mode=scenario.mode,
     )
     w_tips = np.asarray(deflection.tip_deflection(defl, jnp.asarray(path.t)), dtype=float)
     kinematics.solve_ik(path.xy, w_tips, arm.L1, arm.L2)  # raises on an unreachable point

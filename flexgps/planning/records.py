@@ -123,3 +123,29 @@ class DynamicsCheck:
     jumps: bool
     min_tip_clearance_m: float | None
     min_arm_clearance_m: float | None
+
+
+@dataclasses.dataclass(frozen=True)
+class InversionStage:
+    """The coupled planner's whole-trajectory inversion (:mod:`flexgps.planning.inversion`).
+
+    Attributes:
+      iterations: accepted Levenberg–Marquardt steps; rejected: damped steps retried.
+      exit: why it stopped ('cost_tolerance' is convergence; 'max_iterations', 'no_descent',
+        'non_finite' are not).
+      cost0, cost: the objective J at the rigid start plan (1 by construction, unless C1 = 0
+        or 1 changes the terms) and at the result; history: (max_iterations + 1,) J per step.
+      start_max_error_m: the rigid start plan's coupled error over the motion, m;
+        start_residual_vibration_m: its residual vibration, m (None without a settle).
+      time_s: wall time of the inversion (compile included on a first call), s.
+    """
+
+    iterations: int
+    rejected: int
+    exit: str
+    cost0: float
+    cost: float
+    history: np.ndarray
+    start_max_error_m: float
+    start_residual_vibration_m: float | None
+    time_s: float = 0.0

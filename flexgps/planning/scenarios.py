@@ -1,14 +1,13 @@
 """Scenarios: the arm, the tip path, obstacles, weights and optimiser options of one planning job.
 
-Built in (DESIGN §5): ``paper-line``, ``paper-circle``, ``paper-obstacle-1``, ``paper-obstacle-2``.
-Anything else is a TOML file (:mod:`flexgps.planning.toml`, its schema built from these fields).
+The built-in scenarios are in :mod:`flexgps.planning.builtins`. Anything else is a TOML file
+(:mod:`flexgps.planning.toml`, its schema built from these fields).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 from typing import Any
 
 import numpy as np
@@ -19,6 +18,16 @@ from flexgps.optim import ga
 from flexgps.physics.arm import Arm
 from flexgps.physics.deflection import W0_SHAPES
 from flexgps.planning.options import DynamicsOptions, PlannerOptions
+
+#: The planner's deflection models: the paper's free vibration, none, or the coupled model
+#: (a rigid plan inverted through the motion-driven dynamics, :mod:`flexgps.planning.inversion`).
+PLANNING_MODELS = ("free", "rigid", "coupled")
+
+
+def sampling_model(deflection: str) -> str:
+    """The deflection model of the per-point GA + pattern search: the coupled planner's start
+    is the rigid plan."""
+    return "rigid" if deflection == "coupled" else deflection
 
 
 class ScenarioError(ValueError):
@@ -141,7 +150,9 @@ class Scenario:
       arm: the manipulator (:class:`flexgps.Arm`).
       c1: weight of the tracking error Ee in [0, 1] (paper eq. 12); C2 = 1 − C1.
       obstacles: circles, triangles, polygons (:mod:`flexgps.geometry`).
-      deflection: 'free' (the paper's free vibration from w0, default) or 'rigid' (w ≡ 0).
+      deflection: 'free' (the paper's free vibration from w0, default), 'rigid' (w ≡ 0) or
+        'coupled' (the rigid plan, then inverted through the motion-driven model so the tip
+        stays on the path when the link really bends; :mod:`flexgps.planning.inversion`).
       w0: initial shape of the free vibration: 'tip-load' (default), 'zero' or 'mode'.
       delta0: tip value of the initial shape, m.
       mode: the mode (1-based) used by w0 = 'mode'.
@@ -192,7 +203,7 @@ class Scenario:
                     f"Scenario.arm.{name} must be a single number for planning, got "
                     f"{checks.show(getattr(self.arm, name))}"
                 )
-        checks.choice(self.deflection, "Scenario.deflection", ("free", "rigid"))
+        checks.choice(self.deflection, "Scenario.deflection", PLANNING_MODELS)
         put("delta0", checks.real(self.delta0, "Scenario.delta0", unit="m"))
         if not callable(self.w0):
             checks.choice(self.w0, "Scenario.w0", W0_SHAPES)
@@ -223,64 +234,6 @@ class Scenario:
     def replace(self, **changes) -> Scenario:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
-
-
-#: The paper's planner: "The termination criterion applied here is the number of generation"
-#: (§4), so its scenarios run all 200 generations (MATLAB's stall and tolerance tests off).
-PAPER_PLANNER = PlannerOptions(ga=ga.GAOptions(max_stall_generations=None))
-
-
-def _paper(name, path, theta0_deg, obstacle_list=(), description=""):
-    return Scenario(
-        name=name,
-        path=path,
-        theta0=tuple(math.radians(a) for a in theta0_deg),
-        obstacles=tuple(obstacle_list),
-        planner=PAPER_PLANNER,
-        description=description,
-    )
-
-
-def _builtins() -> dict[str, Scenario]:
-    return {
-        "paper-line": _paper(
-            "paper-line",
-            PathSpec(kind="line", start=(0.8, 0.8), end=(0.3, 0.3)),
-            (60.0, 90.0),
-            description="Paper §5, Figs. 2–4: straight line (0.8, 0.8) → (0.3, 0.3) m in 10 s.",
-        ),
-        "paper-circle": _paper(
-            "paper-circle",
-            PathSpec(kind="circle", center=(0.3, 0.7), radius=0.2),
-            (60.0, -90.0),
-            description="Paper §5, Figs. 5–7: circle centre (0.3, 0.7) m, radius 0.2 m, one turn.",
-        ),
-        "paper-obstacle-1": _paper(
-            "paper-obstacle-1",
-            PathSpec(kind="line", start=(0.7, 0.7), end=(0.3, 0.3)),
-            (60.0, -90.0),
-            [obstacles.Circle(center=(0.5, 0.4), radius=0.1)],
-            description="Paper §6, Figs. 10–12: (0.7, 0.7) → (0.3, 0.3) m around a circle.",
-        ),
-        "paper-obstacle-2": _paper(
-            "paper-obstacle-2",
-            PathSpec(kind="line", start=(0.7, 0.7), end=(0.3, 0.3)),
-            (60.0, -90.0),
-            [
-                obstacles.Circle(center=(0.6, 0.5), radius=0.08),
-                obstacles.Triangle(vertices=((0.3, 0.3), (0.4, 0.2), (0.4, 0.4))),
-            ],
-            description="Paper §6, Figs. 13–15: around a circle and a triangle (goal on a vertex).",
-        ),
-    }
-
-
-BUILTIN = _builtins()
-
-
-def builtin_names() -> tuple[str, ...]:
-    """Names of the built-in scenarios."""
-    return tuple(BUILTIN)
 
 
 #: Overrides accepted by :func:`apply_overrides` besides the :class:`Scenario` fields, and the

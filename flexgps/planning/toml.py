@@ -22,7 +22,7 @@ from pathlib import Path as FilePath
 from typing import Any
 
 from flexgps import _checks as checks
-from flexgps.optim import ga
+from flexgps.optim import ga, least_squares
 from flexgps.optim import pattern_search as ps
 from flexgps.physics.arm import Arm
 from flexgps.planning._schema import (
@@ -34,8 +34,9 @@ from flexgps.planning._schema import (
     schema_lines,
 )
 from flexgps.planning._schema import SHAPES as _SHAPES
+from flexgps.planning.builtins import BUILTIN
 from flexgps.planning.options import DynamicsOptions, PlannerOptions
-from flexgps.planning.scenarios import BUILTIN, PathSpec, Scenario, ScenarioError
+from flexgps.planning.scenarios import PathSpec, Scenario, ScenarioError
 
 # ---------------------------------------------------------------------------------------------
 # Values: the TOML type check (ranges are the dataclasses' job)
@@ -257,6 +258,7 @@ def scenario_from_dict(doc: Mapping, *, default_name: str = "scenario") -> Scena
     ps_f = _fields(_table(doc, "pattern_search"), "pattern_search", names=names["pattern_search"])
     planner_f = _fields(_table(doc, "planner"), "planner", names=names["planner"])
     dynamics_f = _fields(_table(doc, "dynamics"), "dynamics", names=names["dynamics"])
+    inversion_f = _fields(_table(doc, "inversion"), "inversion", names=names["inversion"])
 
     def prefixes(cls, table: str) -> dict[str, str]:
         fields = (
@@ -280,9 +282,16 @@ def scenario_from_dict(doc: Mapping, *, default_name: str = "scenario") -> Scena
     pattern_search = _build(
         "pattern_search", lambda: ps.PSOptions(**ps_f), prefixes(ps.PSOptions, "pattern_search")
     )
+    inversion = _build(
+        "inversion",
+        lambda: least_squares.LMOptions(**inversion_f),
+        prefixes(least_squares.LMOptions, "inversion"),
+    )
     planner = _build(
         "planner",
-        lambda: PlannerOptions(ga=ga_options, pattern_search=pattern_search, **planner_f),
+        lambda: PlannerOptions(
+            ga=ga_options, pattern_search=pattern_search, inversion=inversion, **planner_f
+        ),
         prefixes(PlannerOptions, "planner"),
     )
     dynamics = _build(

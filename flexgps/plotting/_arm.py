@@ -14,11 +14,19 @@ from flexgps.plotting._obstacles import _draw_obstacles
 def _link2_shape(plan, x: np.ndarray, t: np.ndarray) -> np.ndarray:
     """w(x, t) of link 2 (m), shape ``(len(t), len(x))``, from the scenario's deflection model.
 
-    ``"rigid"`` is w ≡ 0 by definition; anything else is :mod:`flexgps.physics.deflection`.
+    ``"rigid"`` is w ≡ 0 by definition; ``"coupled"`` the coupled simulation's w = φ(x)·η(t);
+    anything else is :mod:`flexgps.physics.deflection`.
     """
     s = plan.scenario
     if getattr(s, "deflection", "free") == "rigid":
         return np.zeros((t.size, x.size))
+    if s.deflection == "coupled":  # the plan's own model: the coupled simulation's shape
+        from flexgps.physics.beam import shapes_np
+        from flexgps.planning import simulate
+
+        sim = simulate(plan)
+        k = np.clip(np.searchsorted(sim.t, np.asarray(t) - 1e-9), 0, sim.t.shape[0] - 1)
+        return np.asarray(sim.eta)[k] @ shapes_np(s.arm.modal_basis(), np.asarray(x)).T
     from flexgps.physics import deflection
 
     defl = deflection.make_deflection(s.arm, s.deflection, s.w0, delta0=s.delta0, mode=s.mode)

@@ -1,0 +1,174 @@
+"""The coupled planner: a whole-trajectory inversion of the motion-driven model (DESIGN §9).
+
+``deflection = "coupled"`` plans in two stages. The paper's GA + pattern search plan the path
+with the rigid model (w ≡ 0): every sample on the path, a consistent elbow branch, Dj small.
+Then the interior joint samples θ_1..θ_{n−2} are moved together (the first and last stay: the arm
+starts undeformed at rest and ends held) to minimise, under the coupled simulation on the fine
+grid,
+
+    J(θ) = C1 · mean_j e(t_j)² / e_ref² + C2 · Σ_k ‖θ_k − θ_{k−1}‖² / Dj_ref,
+
+with e(t_j) the tip's distance to the path's continuous form over the motion *and* the settle
+(so residual vibration counts), and e_ref, Dj_ref the rigid plan's values (J = 1 there: the
+weights trade relative improvements, dimensionless). J is a sum of squares, smooth in θ and
+nearly linear in it near the rigid plan (the modal equations are linear in η for a given
+motion), so Levenberg–Marquardt (:mod:`flexgps.optim.least_squares`) with the Jacobian through
+the simulator by ``jax.jacfwd`` converges in a few steps. This is a stable, non-causal inversion:
+the least squares over the whole trajectory lets the joints act before the tip must move, which a
+causal per-sample correction cannot (tip tracking of a flexible link is non-minimum-phase; the
+naive fixed point "re-plan with the simulated w(t_k)" diverges, DESIGN §9). Measured on the
+paper's arm, a 2 s smooth line of 41 samples: the rigid plan's 6.1 mm coupled error falls to
+0.14 mm in two steps.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from flexgps.optim import least_squares as ls
+from flexgps.physics import dynamics
+from flexgps.planning import coupled
+from flexgps.planning.records import InversionStage
+from flexgps.planning.scenarios import Scenario
+
+#: An RMS error below this (m) is taken as this: a start plan that is already exact.
+ERROR_FLOOR_M = 1e-9
+#: The same for ΣDj (rad²).
+DJ_FLOOR = 1e-12
+
+
+class Target(NamedTuple):
+    """The arrays of one inversion (a pytree; a sweep vmaps over ``c1``).
+
+    Attributes:
+      theta: (n, 2) the start plan's joint samples, rad (its ends stay).
+      desired: (T, 2) the path on the fine grid, m; weight: () √(1/T) of each instant's error.
+      c1: () weight of the error term (C2 = 1 − C1); e_ref: () m; dj_ref: () rad².
+    """
+
+    theta: jax.Array
+    desired: jax.Array
+    weight: jax.Array
+    c1: jax.Array
+    e_ref: jax.Array
+    dj_ref: jax.Array
+
+
+def _samples(theta_start, x):
+    return jnp.concatenate([theta_start[:1], x.reshape(-1, 2), theta_start[-1:]])
+
+
+def _residual(coef, g: dynamics.Grid, steps: int, jumps: bool, target: Target, x):
+    theta = _samples(target.theta, x)
+    sim = dynamics.trajectory(coef, g, theta, steps=steps, jumps=jumps)
+    err = ((sim.tip - target.desired) * target.weight).ravel() / target.e_ref
+    dj = jnp.diff(theta, axis=0).ravel() / jnp.sqrt(target.dj_ref)
+    return jnp.concatenate([jnp.sqrt(target.c1) * err, jnp.sqrt(1.0 - target.c1) * dj])
+
+
+@functools.partial(jax.jit, static_argnames=("steps", "jumps", "options"))
+def _invert(coef, g, target: Target, *, steps, jumps, options):
+    """One compiled program per (grid length, samples, options): the grid's values are traced."""
+    x0 = target.theta[1:-1].ravel()
+    residual = functools.partial(_residual, coef, g, steps, jumps, target)
+    result = ls.run(residual, x0, options)
+    return _samples(target.theta, result.x), result
+
+
+_simulate = jax.jit(dynamics.trajectory, static_argnames=("steps", "jumps"))
+
+
+def _traced_grid(g: dynamics.Grid) -> dynamics.Grid:
+    """``g`` as arrays (a pytree of leaves for ``jit``: no recompilation per grid)."""
+    return dynamics.Grid(
+        jnp.asarray(g.knots),
+        jnp.asarray(g.R),
+        jnp.asarray(g.step),
+        jnp.asarray(g.n_motion),
+        jnp.asarray(g.n_settle),
+    )
+
+
+def setup(scenario: Scenario, t, theta_start, targets, c1=None):
+    """(coef, grid, Target, start simulation) for :func:`invert`, at Python level.
+
+    ``c1`` (a scalar or (M,) for a sweep) defaults to the scenario's.
+    """
+    opts, arm = scenario.dynamics, scenario.arm
+    t = np.asarray(t, dtype=float)
+    theta_start = np.asarray(theta_start, dtype=float)
+    g = dynamics.grid(arm, t, dt=opts.dt, settle=opts.settle)
+    coef = jax.tree.map(jnp.asarray, dynamics.coefficients(arm))
+    start = _simulate(
+        coef, _traced_grid(g), jnp.asarray(theta_start), steps=g.steps, jumps=opts.jumps
+    )
+    start = jax.tree.map(np.asarray, start)
+    desired, _ = coupled.fine_desired(scenario, t, targets, start.t)
+    err = np.linalg.norm(start.tip - desired, axis=1)
+    e_ref = max(float(np.sqrt(np.mean(err**2))), ERROR_FLOOR_M)
+    dj_ref = max(float(np.sum(np.diff(theta_start, axis=0) ** 2)), DJ_FLOOR)
+    target = Target(
+        theta=jnp.asarray(theta_start),
+        desired=jnp.asarray(desired),
+        weight=jnp.asarray(1.0 / math.sqrt(desired.shape[0])),
+        c1=jnp.asarray(scenario.c1 if c1 is None else c1, dtype=float),
+        e_ref=jnp.asarray(e_ref),
+        dj_ref=jnp.asarray(dj_ref),
+    )
+    return coef, g, target, start
+
+
+def invert(scenario: Scenario, t, theta_start, targets) -> tuple[np.ndarray, InversionStage]:
+    """The coupled plan's joint samples (n, 2) from a start plan, and the stage's record.
+
+    Args:
+      scenario: its arm, path, dynamics options (grid, jumps), ``c1`` and
+        ``planner.inversion`` (:class:`~flexgps.optim.least_squares.LMOptions`).
+      t: (n,) s; theta_start: (n, 2) rad, the rigid plan; targets: (n, 2) m, the sampled path.
+    """
+    coef, g, target, start = setup(scenario, t, theta_start, targets)
+    options = scenario.planner.inversion
+    theta, result = _invert(
+        coef,
+        _traced_grid(g),
+        target,
+        steps=g.steps,
+        jumps=scenario.dynamics.jumps,
+        options=options,
+    )
+    result = jax.tree.map(np.asarray, result)
+    motion = start.t <= float(np.asarray(t)[-1]) + 1e-9
+    start_err = np.linalg.norm(start.tip - np.asarray(target.desired), axis=1)
+    stage = InversionStage(
+        iterations=int(result.iterations),
+        rejected=int(result.rejected),
+        exit=ls.EXIT_REASONS[int(result.exit_reason)],
+        cost0=2.0 * float(result.cost0),  # J = ‖r‖² (the solver's cost is ½‖r‖²)
+        cost=2.0 * float(result.cost),
+        history=2.0 * result.history.astype(float),
+        start_max_error_m=float(np.max(start_err[motion])),
+        start_residual_vibration_m=float(np.max(np.abs(start.w_tip[~motion])))
+        if (~motion).any()
+        else None,
+    )
+    return np.asarray(theta, dtype=float), stage
+
+
+def diagnose(stage: InversionStage) -> list[str]:
+    """One line when the inversion did not converge (its cost-tolerance test did not stop it)."""
+    if stage.exit == "cost_tolerance":
+        return []
+    return [
+        f"the coupled inversion stopped at '{stage.exit}' after {stage.iterations} step(s) "
+        f"(cost {stage.cost0:.3g} → {stage.cost:.3g}), not at its tolerance: the plan may not "
+        "be the coupled optimum"
+    ]
+
+
+__all__ = ["Target", "diagnose", "invert", "setup"]
