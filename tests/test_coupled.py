@@ -263,3 +263,12 @@ def test_the_dynamics_table_in_toml(tmp_path):
     case.write_text(body + "step = 1\n", encoding="utf-8")
     with pytest.raises(flexgps.ScenarioError, match="unknown key 'step' in \\[dynamics\\]"):
         flexgps.load_scenario(case)
+
+
+def test_a_judge_too_large_to_simulate_is_refused_before_planning():
+    sc = flexgps.load_scenario("paper-line")
+    with pytest.raises(flexgps.ScenarioError, match=r"the coupled judge would need 4\.86e\+07 RK4"):
+        flexgps.planning.apply_overrides(sc, duration=1e5)
+    # a coarser step the user chose is honoured
+    coarse = flexgps.DynamicsOptions(dt=0.01)
+    assert flexgps.planning.apply_overrides(sc, duration=1000.0, dynamics=coarse)

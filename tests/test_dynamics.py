@@ -345,8 +345,9 @@ def test_eager_equals_compiled():
         eager = dynamics.simulate(arm, t, theta, settle=0.0, dt=0.01)
     assert eager.t.shape == (4,)
     for a, b in zip(eager, compiled, strict=True):
-        if b is not None:
-            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+        if b is not None:  # the same operations, fused differently: round-off of the field
+            scale = max(1.0, float(np.max(np.abs(np.asarray(b)))))
+            np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14 * scale)
 
 
 def test_float32_follows_the_input_dtype():
@@ -393,3 +394,28 @@ def test_simulate_a_plan_at_the_top_level():
     assert via_plan.t[-1] == pytest.approx(plan.t[-1] + 0.5, abs=1e-9)
     with pytest.raises(TypeError, match="a flexgps.Plan or a flexgps.Arm"):
         flexgps.simulate("paper-line")
+
+
+def test_the_time_law_is_linear_in_n_and_equals_the_dense_reference():
+    from flexgps.physics import _timelaw
+
+    rng = np.random.default_rng(1)
+    for n in (2, 3, 4, 5, 9, 51):
+        t = np.cumsum(rng.uniform(0.1, 1.0, n))
+        y = rng.normal(size=(n, 2))
+        law = jax.tree.map(jnp.asarray, _timelaw.system(t))
+        got = _timelaw.second_derivatives(jnp.asarray(t), jnp.asarray(y), law)
+        dense = _timelaw.not_a_knot_matrix(t) @ y
+        np.testing.assert_allclose(got, dense, rtol=1e-12, atol=1e-12 * np.abs(dense).max())
+        if n >= 4:  # and SciPy's not-a-knot spline, independently
+            ref = CubicSpline(t, y, bc_type="not-a-knot")(t, 2)
+            np.testing.assert_allclose(got, ref, rtol=1e-10, atol=1e-10 * np.abs(ref).max())
+    # 2e5 knots: O(n) memory (a dense R would need 320 GB)
+    t = np.linspace(0.0, 10.0, 200_001)
+    y = np.stack([np.sin(t), t**3], -1)
+    law = jax.tree.map(jnp.asarray, _timelaw.system(t))
+    got = np.asarray(_timelaw.second_derivatives(jnp.asarray(t), jnp.asarray(y), law))
+    # A cubic is reproduced, up to the round-off of second differences at h = 5e-5 s:
+    # ε·|y|/h² = 2.2e-16 · 1e3 / 2.5e-9 ≈ 1e-4 (rad/s², on values up to 60).
+    np.testing.assert_allclose(got[:, 1], 6 * t, atol=1e-3)
+    np.testing.assert_allclose(got[1:-1, 0], -np.sin(t[1:-1]), atol=1e-5)

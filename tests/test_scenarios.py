@@ -239,6 +239,14 @@ EXAMPLES = {
     },
     "planner": {"method": "whole-path", "window": "absolute", "hybrid": False, "ps_starts": 2},
     "dynamics": {"settle": 0.5, "dt": 1e-3, "jumps": False, "error_tolerance": 0.01},
+    "inversion": {
+        "max_iterations": 7,
+        "tolerance": 1e-8,
+        "initial_damping": 0.01,
+        "damping_increase": 5.0,
+        "damping_decrease": 0.5,
+        "max_damping": 1e6,
+    },
 }
 
 
@@ -261,6 +269,7 @@ def _loaded(sc, table):
         "pattern_search": lambda f: getattr(sc.planner.pattern_search, f),
         "planner": lambda f: getattr(sc.planner, f),
         "dynamics": lambda f: getattr(sc.dynamics, f),
+        "inversion": lambda f: getattr(sc.planner.inversion, f),
     }[table]
 
 

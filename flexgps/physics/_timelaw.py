@@ -9,9 +9,13 @@ motion is represented without error). Like SciPy's, three samples give the parab
 and two the straight line.
 
 Written here, not imported from ``flexgps.geometry.spline``: physics imports no other layer. The
-second derivatives at the knots, M = R·θ, are a linear map of the samples whose matrix R depends on
-the knots only; R is built once at Python level (numpy float64) and the evaluation is pure
-``jax.numpy`` (jittable, vmappable over trajectories that share the knots).
+second derivatives at the knots M solve a linear system that depends on the knots only. Its
+not-a-knot end rows are folded into the first and last interior rows (M_0 and M_{n−1} are linear
+in their neighbours), leaving a diagonally dominant tridiagonal system for M_1..M_{n−2}: built
+once at Python level (:func:`system`, numpy float64, O(n)) and solved in ``jax.numpy``
+(``lax.linalg.tridiagonal_solve``: jittable, vmappable, differentiable in the samples), so
+memory and time stay linear in n. :func:`not_a_knot_matrix` is the dense map M = R·y, kept as
+the reference (n × n: small n only).
 
 Outside [t_0, t_{n−1}] the law is the end pieces extended; the simulator uses it only inside.
 """
@@ -20,10 +24,19 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["Spline", "not_a_knot_matrix", "spline", "evaluate"]
+__all__ = [
+    "Spline",
+    "System",
+    "evaluate",
+    "not_a_knot_matrix",
+    "second_derivatives",
+    "spline",
+    "system",
+]
 
 
 class Spline(NamedTuple):
@@ -71,9 +84,73 @@ def not_a_knot_matrix(t) -> np.ndarray:
     return np.linalg.solve(lhs, rhs)
 
 
-def spline(t, y, R) -> Spline:
-    """The spline through (t, y): t (n,), y (n, d), R from :func:`not_a_knot_matrix` (any dtype)."""
-    return Spline(t, y, R @ y)
+class System(NamedTuple):
+    """The reduced not-a-knot system for M_1..M_{n−2} (:func:`system`); a pytree of arrays.
+
+    Attributes:
+      dl, d, du: (n − 2,) the sub-, main and super-diagonals (``dl[0] = du[-1] = 0``), s.
+      first, last: () h_0/h_1 and h_{n−2}/h_{n−3}: M_0 = M_1 + first·(M_1 − M_2), M_{n−1} =
+        M_{n−2} + last·(M_{n−2} − M_{n−3}) (the not-a-knot conditions).
+    For n < 4 the arrays are empty and :func:`second_derivatives` uses the line (n = 2) or the
+    parabola (n = 3).
+    """
+
+    dl: np.ndarray
+    d: np.ndarray
+    du: np.ndarray
+    first: np.ndarray
+    last: np.ndarray
+
+
+def system(t) -> System:
+    """The tridiagonal system of the not-a-knot spline on knots ``t`` (n,), numpy float64, O(n).
+
+    Interior rows h_{k−1}M_{k−1} + 2(h_{k−1}+h_k)M_k + h_kM_{k+1} = 6(δ_k − δ_{k−1}); in the
+    first, M_0 = M_1 + (h_0/h_1)(M_1 − M_2) is substituted (diagonal 3h_0 + 2h_1 + h_0²/h_1,
+    super-diagonal h_1 − h_0²/h_1), in the last the mirror image: diagonally dominant for any
+    positive steps, so the solve needs no pivoting.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    n = t.shape[0]
+    if t.ndim != 1 or n < 2:
+        raise ValueError(f"the time law needs at least 2 samples in a (n,) array, got {t.shape}")
+    h = np.diff(t)
+    if not np.all(np.isfinite(h)) or np.any(h <= 0):
+        raise ValueError("the sample times must be finite and strictly increasing")
+    if n < 4:
+        empty = np.zeros((0,))
+        return System(empty, empty, empty, np.zeros(()), np.zeros(()))
+    d = 2.0 * (h[:-1] + h[1:])
+    dl = np.concatenate([[0.0], h[1:-1]])
+    du = np.concatenate([h[1:-1], [0.0]])
+    first, last = h[0] / h[1], h[-1] / h[-2]
+    d[0] += h[0] * (1.0 + first)
+    du[0] -= h[0] * first
+    d[-1] += h[-1] * (1.0 + last)
+    dl[-1] -= h[-1] * last
+    return System(dl, d, du, np.asarray(first), np.asarray(last))
+
+
+def second_derivatives(t, y, law: System):
+    """M (n, d) at the knots of the not-a-knot spline through (t (n,), y (n, d)), in ``jnp``."""
+    n = y.shape[0]
+    if n == 2:
+        return jnp.zeros_like(y)
+    h = t[1:] - t[:-1]
+    slope = (y[1:] - y[:-1]) / h[:, None]
+    if n == 3:
+        curv = 2.0 * (slope[1] - slope[0]) / (t[2] - t[0])
+        return jnp.broadcast_to(curv, y.shape)
+    rhs = 6.0 * (slope[1:] - slope[:-1])  # (n − 2, d)
+    inner = jax.lax.linalg.tridiagonal_solve(law.dl, law.d, law.du, rhs)
+    m0 = inner[0] + law.first * (inner[0] - inner[1])
+    m1 = inner[-1] + law.last * (inner[-1] - inner[-2])
+    return jnp.concatenate([m0[None], inner, m1[None]])
+
+
+def spline(t, y, law: System) -> Spline:
+    """The spline through (t, y): t (n,), y (n, d), ``law`` from :func:`system` (any dtype)."""
+    return Spline(t, y, second_derivatives(t, y, law))
 
 
 def evaluate(sp: Spline, s):

@@ -200,9 +200,9 @@ _A = (0.0, 0.5, 0.5, 1.0)
 _W = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 
 
-def _trajectory(coef, knots, R, theta, eta0, dt, n_motion, *, steps, jumps):
+def _trajectory(coef, knots, law, theta, eta0, dt, n_motion, *, steps, jumps):
     TRACES[(steps, jumps)] += 1  # once per trace, never at run time
-    sp = _timelaw.spline(knots, theta, R)
+    sp = _timelaw.spline(knots, theta, law)
     t0 = knots[0]
     th_end = theta[-1]
     zero = jnp.zeros_like(th_end)
@@ -263,10 +263,10 @@ _run = jax.jit(_trajectory, static_argnames=_STATIC)
 
 
 @functools.partial(jax.jit, static_argnames=_STATIC)
-def _run_batch(coef, knots, R, theta, eta0, dt, n_motion, **static):
+def _run_batch(coef, knots, law, theta, eta0, dt, n_motion, **static):
     one = functools.partial(_trajectory, **static)
     axes = (None, None, None, 0, 0, None, None)
-    return jax.vmap(one, in_axes=axes)(coef, knots, R, theta, eta0, dt, n_motion)
+    return jax.vmap(one, in_axes=axes)(coef, knots, law, theta, eta0, dt, n_motion)
 
 
 def _grid(t: np.ndarray, dt_max: float) -> tuple[int, float]:
@@ -284,13 +284,13 @@ class Grid(NamedTuple):
     """The fine grid of a simulation, set up at Python level (:func:`grid`).
 
     Attributes:
-      knots: (n,) float64 sample times, s; R: (n, n) float64 the time law's matrix
-        (:func:`flexgps.physics._timelaw.not_a_knot_matrix`).
+      knots: (n,) float64 sample times, s; law: the time law's tridiagonal system
+        (:func:`flexgps.physics._timelaw.system`, O(n)).
       step: the RK4 step, s; n_motion, n_settle: steps of the motion and of the settle.
     """
 
     knots: np.ndarray
-    R: np.ndarray
+    law: _timelaw.System
     step: float
     n_motion: int
     n_settle: int
@@ -303,12 +303,12 @@ class Grid(NamedTuple):
 def grid(arm, t, *, dt=None, settle: float = 2.0) -> Grid:
     """The checked grid of :func:`simulate` (arguments as there)."""
     knots = np.asarray(t, dtype=np.float64)
-    R = _timelaw.not_a_knot_matrix(knots)
+    law = _timelaw.system(knots)
     settle = checks.real(settle, "simulate: settle", minimum=0.0, unit="s")
     dt_max = step_size(arm) if dt is None else checks.real(dt, "simulate: dt", positive=True)
     n_motion, step = _grid(knots, dt_max)
     n_settle = math.ceil(settle / step * (1.0 - 1e-12)) if settle > 0 else 0
-    return Grid(knots, R, step, n_motion, n_settle)
+    return Grid(knots, law, step, n_motion, n_settle)
 
 
 def trajectory(
@@ -328,7 +328,7 @@ def trajectory(
     return _trajectory(
         coef,
         jnp.asarray(g.knots, dtype),
-        jnp.asarray(g.R, dtype),
+        jax.tree.map(lambda a: jnp.asarray(a, dtype), g.law),
         theta,
         eta0,
         jnp.asarray(g.step, dtype),
@@ -358,7 +358,7 @@ def simulate(
     Returns:
       A :class:`Simulation` in the dtype of ``theta`` (float64 under x64 for Python floats).
     """
-    knots, R, step, n_motion, n_settle = grid(arm, t, dt=dt, settle=settle)
+    knots, law, step, n_motion, n_settle = grid(arm, t, dt=dt, settle=settle)
     theta = jnp.asarray(theta)
     theta = theta.astype(jnp.result_type(theta, 1.0))
     if theta.ndim not in (2, 3) or theta.shape[-2:] != (knots.shape[0], 2):
@@ -374,7 +374,8 @@ def simulate(
     if eta0.shape[-1:] != (m,):
         raise ValueError(f"simulate: eta0 must have shape (..., {m}), got {tuple(eta0.shape)}")
     eta0 = jnp.broadcast_to(eta0, lead + (m,))
-    args = (coef, jnp.asarray(knots, dtype), jnp.asarray(R, dtype), theta, eta0)
+    law = jax.tree.map(lambda a: jnp.asarray(a, dtype), law)
+    args = (coef, jnp.asarray(knots, dtype), law, theta, eta0)
     static = dict(steps=n_motion + n_settle, jumps=bool(jumps))
     run = _run_batch if lead else _run
     return run(*args, jnp.asarray(step, dtype), jnp.asarray(n_motion), **static)

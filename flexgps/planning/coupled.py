@@ -94,7 +94,9 @@ def simulate(scenario: Scenario, t, theta, targets, **overrides) -> tuple[Simula
     sim = simulate_samples(scenario.arm, t, theta, **options)
     sim = jax.tree_util.tree_map(np.asarray, sim)
     desired, note = fine_desired(scenario, t, targets, sim.t)
-    return sim._replace(desired=desired, error=np.linalg.norm(sim.tip - desired, axis=-1)), note
+    with np.errstate(all="ignore"):  # a diverged simulation is reported by the judge
+        error = np.linalg.norm(sim.tip - desired, axis=-1)
+    return sim._replace(desired=desired, error=error), note
 
 
 def planner_model_tip(scenario: Scenario, sim: Simulation) -> np.ndarray:
@@ -187,8 +189,9 @@ def _diagnose(scenario, t, sim, r: DynamicsCheck, sampled: float, arm_clear) -> 
     opts = scenario.dynamics
     if not np.all(np.isfinite(sim.eta)):
         return [
-            "the coupled simulation diverged (non-finite deflection): the step "
-            f"{r.dt_s:.3g} s does not resolve the arm's modes ([dynamics] dt)"
+            "the coupled simulation diverged (non-finite deflection): the joint motion is "
+            f"beyond the model, or the step {r.dt_s:.3g} s too coarse for the arm's modes "
+            "([dynamics] dt)"
         ]
     lines = []
     far = max(opts.error_tolerance, FAR_RATIO * sampled)

@@ -88,7 +88,7 @@ def _traced_grid(g: dynamics.Grid) -> dynamics.Grid:
     """``g`` as arrays (a pytree of leaves for ``jit``: no recompilation per grid)."""
     return dynamics.Grid(
         jnp.asarray(g.knots),
-        jnp.asarray(g.R),
+        jax.tree.map(jnp.asarray, g.law),
         jnp.asarray(g.step),
         jnp.asarray(g.n_motion),
         jnp.asarray(g.n_settle),

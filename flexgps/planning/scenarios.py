@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from typing import Any
 
 import numpy as np
@@ -114,6 +115,31 @@ def _waypoints(value) -> tuple[tuple[float, float], ...]:
 #: Checked when a :class:`Scenario` is made, so before anything compiles.
 MAX_HISTORY_VALUES = 10**8  # 2 histories × 800 MB
 MAX_POLL_VALUES = 10**8  # 800 MB
+
+
+#: Bound on the coupled judge's grid: RK4 steps of (duration + settle). Each step keeps ~20
+#: values of the simulation and 164 of the whole-arm clearance (82 stations × 2), about
+#: 1.5 kB; 2e5 steps (400 s at the paper's 2 ms) are 300 MB.
+MAX_SIMULATION_STEPS = 200_000
+
+
+def check_simulation_size(arm: Arm, path: PathSpec, dynamics: DynamicsOptions) -> int:
+    """The judge's step count, refused (one line) above :data:`MAX_SIMULATION_STEPS`."""
+    from flexgps.physics.dynamics import step_size  # the modal solve: only when it is needed
+
+    dt = dynamics.dt if dynamics.dt is not None else step_size(arm)
+    h = path.duration / (path.points - 1)
+    dt = min(dt, h)
+    steps = math.ceil(path.duration / dt) + math.ceil(dynamics.settle / dt)
+    if not steps <= MAX_SIMULATION_STEPS:
+        source = "[dynamics] dt" if dynamics.dt is not None else "ω_max·dt = 0.5 of the arm"
+        raise ScenarioError(
+            f"the coupled judge would need {steps:.3g} RK4 steps ((duration {path.duration:g} s "
+            f"+ settle {dynamics.settle:g} s) / dt {dt:.3g} s from {source}), more than "
+            f"{MAX_SIMULATION_STEPS:.0e}: shorten the path's duration or the settle, or use "
+            "fewer modes"
+        )
+    return steps
 
 
 def check_sizes(path: PathSpec, planner: PlannerOptions) -> None:
@@ -230,6 +256,7 @@ class Scenario:
                 f"{type(self.dynamics).__name__}"
             )
         check_sizes(self.path, self.planner)
+        check_simulation_size(self.arm, self.path, self.dynamics)
 
     def replace(self, **changes) -> Scenario:
         """A copy with some fields changed (validated again)."""

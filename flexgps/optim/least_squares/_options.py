@@ -24,8 +24,8 @@ class LMOptions:
         default 1e-6.
       initial_damping: μ0 > 0, default 1e-3 (near Gauss–Newton: the residuals are nearly
         linear near a rigid plan).
-      damping_increase, damping_decrease: μ's factors after a rejected / an accepted step;
-        defaults 4 and 1/3.
+      damping_increase: μ's factor after a rejected step, >= 1; default 4.
+      damping_decrease: μ's factor after an accepted step, in (0, 1]; default 1/3.
       max_damping: give up (``no_descent``) when μ passes this; default 1e8.
     """
 
