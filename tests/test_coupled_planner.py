@@ -125,3 +125,8 @@ def test_the_fast_scenario_files_are_the_builtins():
         assert sc.deflection == "coupled" and sc.path.timing == "smooth"
     with pytest.raises(flexgps.ScenarioError, match=r"Scenario.deflection must be one of"):
         flexgps.plan("paper-line", deflection="elastic")
+
+
+def test_a_sweep_of_the_coupled_planner_is_refused_in_one_line():
+    with pytest.raises(ValueError, match="deflection = 'coupled', whose inversion is not batched"):
+        flexgps.sweep("fast-line", c1=[0.3, 0.9], seeds=1)

@@ -6,6 +6,7 @@ Data flows one way: scenario → :mod:`.problem` (checked arrays) → the compil
 
 from flexgps.planning import (
     builtins,
+    comparison,
     coupled,
     evaluate,
     fitness,
@@ -13,12 +14,14 @@ from flexgps.planning import (
     problem,
     records,
     scenarios,
+    shaping,
     toml,
 )
 from flexgps.planning._core import PointTrace, plan_arrays
 from flexgps.planning._plan import Plan, PlanWarning, plan
 from flexgps.planning._sweep import SweepResult, sweep
 from flexgps.planning.builtins import BUILTIN
+from flexgps.planning.comparison import Comparison, MethodResult, compare
 from flexgps.planning.options import DynamicsOptions, PlannerOptions
 from flexgps.planning.problem import Problem
 from flexgps.planning.scenarios import (
@@ -33,7 +36,9 @@ from flexgps.planning.toml import load_scenario
 
 __all__ = [
     "BUILTIN",
+    "Comparison",
     "DynamicsOptions",
+    "MethodResult",
     "PathSpec",
     "Plan",
     "PlanWarning",
@@ -46,6 +51,8 @@ __all__ = [
     "apply_overrides",
     "build_path",
     "builtins",
+    "compare",
+    "comparison",
     "coupled",
     "evaluate",
     "fitness",
@@ -55,8 +62,9 @@ __all__ = [
     "plan_arrays",
     "problem",
     "records",
-    "scenarios",
     "sampled_model_error",
+    "scenarios",
+    "shaping",
     "simulate",
     "simulation_columns",
     "sweep",

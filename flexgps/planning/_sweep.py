@@ -279,6 +279,12 @@ def sweep(
         scenario = load_scenario(scenario)
     if overrides:
         scenario = apply_overrides(scenario, **overrides)
+    if scenario.deflection == "coupled":  # its inversion is per plan, not yet vmapped here
+        raise ValueError(
+            f"sweep: {scenario.name!r} plans with deflection = 'coupled', whose inversion is not "
+            "batched over members yet; sweep its 'rigid' start (deflection='rigid') or plan "
+            "the members one by one with flexgps.plan"
+        )
     c1 = check_c1(np.linspace(0.0, 1.0, 11) if c1 is None else c1)
     seeds = parse_seeds(seeds)
     check_members(len(c1), len(seeds), scenario.path.points)
