@@ -127,6 +127,16 @@ def test_the_fast_scenario_files_are_the_builtins():
         flexgps.plan("paper-line", deflection="elastic")
 
 
-def test_a_sweep_of_the_coupled_planner_is_refused_in_one_line():
-    with pytest.raises(ValueError, match="deflection = 'coupled', whose inversion is not batched"):
-        flexgps.sweep("fast-line", c1=[0.3, 0.9], seeds=1)
+def test_a_sweep_of_the_coupled_planner_is_vmapped_equals_its_plans_and_trades(fast_line):
+    res = flexgps.sweep("fast-line", c1=[0.3, 0.9], seeds=[0])
+    low = flexgps.plan("fast-line", seed=0, c1=0.3)
+    # One vmapped inversion for both members: the same numbers as the single plans (the same
+    # operations batched; measured 9e-16 rad).
+    np.testing.assert_allclose(res.theta[0], low.theta, atol=1e-9)
+    np.testing.assert_allclose(res.theta[1], fast_line["coupled"].theta, atol=1e-9)
+    assert res.max_error[1] == pytest.approx(fast_line["coupled"].summary["max_error_m"], rel=1e-6)
+    # The trade-off: more weight on the error, less error and more joint motion (measured
+    # 0.267 → 0.135 mm and 1.25893 → 1.25914 rad²; one seed, the GA stage converged, so no
+    # seed noise enters the inversion's start beyond 1e-6 rad).
+    assert res.max_error[1] < 0.75 * res.max_error[0]
+    assert res.total_joint_displacement[1] > res.total_joint_displacement[0]

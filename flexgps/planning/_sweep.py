@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from flexgps.planning import evaluate
+from flexgps.planning import evaluate, inversion
 from flexgps.planning._compile import compile_cached
 from flexgps.planning._core import plan_arrays
 from flexgps.planning._plan import check_seed
@@ -214,17 +214,40 @@ def members(c1: np.ndarray, seeds: np.ndarray) -> list[tuple[float, int]]:
     return [(float(a), int(s)) for a, s in itertools.product(c1, seeds)]
 
 
-def _summarise(prep: Prepared, c1s, seeds, trace) -> dict[str, Any]:
-    """Per-member statistics from a batched trace (host side, vectorised over members)."""
+def _coupled_part(prep: Prepared, c1s, seeds, trace) -> dict[str, Any]:
+    """The members' rigid plans inverted through the coupled model in one vmapped call
+    (:func:`flexgps.planning.inversion.invert_batch`), then summarised with the coupled w(t_k)."""
+    s = prep.scenario
+    rigid = np.asarray(trace.theta, dtype=float)
+    theta, w_tips, exits = inversion.invert_batch(s, prep.t, rigid, prep.targets, c1s)
+    short = [f"C1 = {c:g}, seed {sd}" for c, sd, e in zip(c1s, seeds, exits, strict=True)]
+    short = [m for m, e in zip(short, exits, strict=True) if e != "cost_tolerance"]
+    if short:
+        warnings.warn(
+            f"{s.name}: the coupled inversion stopped short of its tolerance for {len(short)} "
+            f"member(s) ({reprlib.repr(short)}): they may not be the coupled optimum",
+            UserWarning,
+            stacklevel=3,
+        )
+    return _summarise(prep, c1s, seeds, trace, theta=theta, w_tips=w_tips)
+
+
+def _summarise(prep: Prepared, c1s, seeds, trace, *, theta=None, w_tips=None) -> dict[str, Any]:
+    """Per-member statistics from a batched trace (host side, vectorised over members).
+
+    ``theta`` (M, n, 2) and ``w_tips`` (M, n) replace the trace's angles and the prepared
+    deflection (the coupled planner's members).
+    """
     s = prep.scenario
     tr = jax.tree_util.tree_map(np.asarray, trace)
-    theta = tr.theta.astype(float)  # (M, n, 2)
-    tip = np.asarray(evaluate.tip_position(theta, prep.w_tips[None], s.arm.L1, s.arm.L2))
+    theta = tr.theta.astype(float) if theta is None else theta  # (M, n, 2)
+    w = prep.w_tips[None] if w_tips is None else w_tips
+    tip = np.asarray(evaluate.tip_position(theta, w, s.arm.L1, s.arm.L2))
     error = np.linalg.norm(tip - prep.targets[None], axis=-1)
     theta0 = np.broadcast_to(np.asarray(s.theta0), theta[:, :1].shape)
     prev = np.concatenate([theta0, theta[:, :-1]], axis=1)
     dj = np.sum((theta - prev) ** 2, axis=-1)
-    _, branch, flips = evaluate.oracle_gap(theta, prep.targets, prep.w_tips, s.arm.L1, s.arm.L2)
+    _, branch, flips = evaluate.oracle_gap(theta, prep.targets, w, s.arm.L1, s.arm.L2)
     branches = [evaluate.branch_label(b) for b in branch]
     return {
         "c1": np.asarray(c1s, float),
@@ -279,12 +302,6 @@ def sweep(
         scenario = load_scenario(scenario)
     if overrides:
         scenario = apply_overrides(scenario, **overrides)
-    if scenario.deflection == "coupled":  # its inversion is per plan, not yet vmapped here
-        raise ValueError(
-            f"sweep: {scenario.name!r} plans with deflection = 'coupled', whose inversion is not "
-            "batched over members yet; sweep its 'rigid' start (deflection='rigid') or plan "
-            "the members one by one with flexgps.plan"
-        )
     c1 = check_c1(np.linspace(0.0, 1.0, 11) if c1 is None else c1)
     seeds = parse_seeds(seeds)
     check_members(len(c1), len(seeds), scenario.path.points)
@@ -327,7 +344,11 @@ def sweep(
         run_s += time.perf_counter() - t0
         size = len(block)
         trace = jax.tree_util.tree_map(lambda a, size=size: np.asarray(a)[:size], trace)
-        part = _summarise(prep, [m[0] for m in block], [m[1] for m in block], trace)
+        c1_block, seed_block = [m[0] for m in block], [m[1] for m in block]
+        if scenario.deflection == "coupled":
+            part = _coupled_part(prep, c1_block, seed_block, trace)
+        else:
+            part = _summarise(prep, c1_block, seed_block, trace)
         parts.append(part)
         n_chunks += 1
         if on_chunk is not None:

@@ -72,13 +72,15 @@ def _residual(coef, g: dynamics.Grid, steps: int, jumps: bool, target: Target, x
     return jnp.concatenate([jnp.sqrt(target.c1) * err, jnp.sqrt(1.0 - target.c1) * dj])
 
 
-@functools.partial(jax.jit, static_argnames=("steps", "jumps", "options"))
-def _invert(coef, g, target: Target, *, steps, jumps, options):
-    """One compiled program per (grid length, samples, options): the grid's values are traced."""
+def _invert_one(coef, g, target: Target, *, steps, jumps, options):
     x0 = target.theta[1:-1].ravel()
     residual = functools.partial(_residual, coef, g, steps, jumps, target)
     result = ls.run(residual, x0, options)
     return _samples(target.theta, result.x), result
+
+
+#: One compiled program per (grid length, samples, options): the grid's values are traced.
+_invert = jax.jit(_invert_one, static_argnames=("steps", "jumps", "options"))
 
 
 _simulate = jax.jit(dynamics.trajectory, static_argnames=("steps", "jumps"))
@@ -160,6 +162,46 @@ def invert(scenario: Scenario, t, theta_start, targets) -> tuple[np.ndarray, Inv
     return np.asarray(theta, dtype=float), stage
 
 
+@functools.partial(jax.jit, static_argnames=("steps", "jumps", "options"))
+def _invert_batch(coef, g, targets: Target, *, steps, jumps, options):
+    """:func:`_invert` vmapped over members (every leaf of ``targets`` has a leading axis M)."""
+
+    def one(target):
+        return _invert_one(coef, g, target, steps=steps, jumps=jumps, options=options)
+
+    theta, result = jax.vmap(one)(targets)
+    sim = jax.vmap(lambda th: dynamics.trajectory(coef, g, th, steps=steps, jumps=jumps))(theta)
+    return theta, result, sim.w_tip
+
+
+def invert_batch(scenario: Scenario, t, thetas, targets, c1s):
+    """:func:`invert` of M start plans at once (a sweep's members), in one vmapped call.
+
+    Args:
+      thetas: (M, n, 2) the members' rigid plans, rad; c1s: (M,) their weights.
+
+    Returns:
+      ``(theta (M, n, 2), w_tips (M, n) the coupled w(L2, t_k) at the samples, m,
+      exit (M,) names)``.
+    """
+    thetas = np.asarray(thetas, dtype=float)
+    parts = [setup(scenario, t, th, targets, c1=c)[:3] for th, c in zip(thetas, c1s, strict=True)]
+    coef, g = parts[0][0], parts[0][1]
+    stacked = jax.tree.map(lambda *a: jnp.stack(a), *[p[2] for p in parts])
+    theta, result, w = _invert_batch(
+        coef,
+        _traced_grid(g),
+        stacked,
+        steps=g.steps,
+        jumps=scenario.dynamics.jumps,
+        options=scenario.planner.inversion,
+    )
+    per = g.n_motion // (np.asarray(t).shape[0] - 1)  # uniform samples: every per-th instant
+    w = np.asarray(w)[:, : g.n_motion + 1 : per]
+    exits = tuple(ls.EXIT_REASONS[int(c)] for c in np.asarray(result.exit_reason))
+    return np.asarray(theta, dtype=float), w, exits
+
+
 def diagnose(stage: InversionStage) -> list[str]:
     """One line when the inversion did not converge (its cost-tolerance test did not stop it)."""
     if stage.exit == "cost_tolerance":
@@ -171,4 +213,4 @@ def diagnose(stage: InversionStage) -> list[str]:
     ]
 
 
-__all__ = ["Target", "diagnose", "invert", "setup"]
+__all__ = ["Target", "diagnose", "invert", "invert_batch", "setup"]
