@@ -78,11 +78,13 @@ def _check_payload(arm) -> None:
     if any(v is None for v in values):
         return
     mp, jp, rho, L2 = (np.asarray(v, dtype=np.float64) for v in values)
-    for name, ratio, formula in (
-        ("payload_mass", mp / (rho * L2), "payload_mass / (rho · L2)"),
-        ("payload_inertia", jp / (rho * L2**3), "payload_inertia / (rho · L2³)"),
-    ):
-        if np.any(ratio > MAX_PAYLOAD_RATIO):
+    with np.errstate(all="ignore"):  # an overflowing ratio is a ratio over the bound
+        ratios = (mp / (rho * L2), jp / (rho * L2**3))
+    for name, ratio, load, formula in (
+        ("payload_mass", ratios[0], mp, "payload_mass / (rho · L2)"),
+        ("payload_inertia", ratios[1], jp, "payload_inertia / (rho · L2³)"),
+    ):  # 0/0 (no payload on a link whose ρ·L2 underflows) is no payload; any other NaN is over
+        if np.any((ratio > MAX_PAYLOAD_RATIO) | (np.isnan(ratio) & (load != 0))):
             value = getattr(arm, name)
             raise ValueError(
                 f"Arm.{name} must keep {formula} <= {MAX_PAYLOAD_RATIO:g}, got {value!r} "
@@ -164,7 +166,16 @@ def _scalar(name: str, value) -> float:
 
 @functools.lru_cache(maxsize=128)
 def _cached_basis(L2: float, EI: float, rho: float, modes: int, mp: float, jp: float) -> ModalBasis:
-    return modal_basis(L2, EI, rho, modes, mp, jp)
+    """The modal basis; float64 overflow (an arm of 1e100 m, ρ near 1e308) is a ValueError that
+    names the values, not a RuntimeWarning or an OverflowError deep in the root finder."""
+    try:
+        with np.errstate(over="raise", divide="raise", invalid="raise"):
+            return modal_basis(L2, EI, rho, modes, mp, jp)
+    except (ArithmeticError, FloatingPointError) as err:
+        raise ValueError(
+            f"Arm: the modes of link 2 cannot be computed in float64 for L2 = {L2!r} m, "
+            f"EI = {EI!r} N·m², rho = {rho!r} kg/m, payload ({mp!r} kg, {jp!r} kg·m²): {err}"
+        ) from None
 
 
 @functools.partial(

@@ -127,10 +127,13 @@ def check_simulation_size(arm: Arm, path: PathSpec, dynamics: DynamicsOptions) -
     """The judge's step count, refused (one line) above :data:`MAX_SIMULATION_STEPS`."""
     from flexgps.physics.dynamics import step_size  # the modal solve: only when it is needed
 
-    dt = dynamics.dt if dynamics.dt is not None else step_size(arm)
-    h = path.duration / (path.points - 1)
-    dt = min(dt, h)
-    steps = math.ceil(path.duration / dt) + math.ceil(dynamics.settle / dt)
+    try:
+        with np.errstate(all="ignore"):
+            dt = dynamics.dt if dynamics.dt is not None else step_size(arm)
+            dt = min(dt, path.duration / (path.points - 1))
+            steps = math.ceil(path.duration / dt) + math.ceil(dynamics.settle / dt)
+    except (ArithmeticError, ValueError):
+        return 0  # an arm whose modes cannot be computed is refused where they are needed
     if not steps <= MAX_SIMULATION_STEPS:
         source = "[dynamics] dt" if dynamics.dt is not None else "ω_max·dt = 0.5 of the arm"
         raise ScenarioError(
