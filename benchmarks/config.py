@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-SECTIONS = ("fitness", "ga", "planner", "simulator", "cli", "peers")
+SECTIONS = ("fitness", "ga", "planner", "simulator", "explorer", "cli", "peers")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -26,6 +26,8 @@ class Config:
     peer_generations: int  # evosax / pymoo / flexgps on the same problem
     peer_seeds: int  # independent runs for the best-fitness statistics
     simulator_batches: tuple[int, ...]  # trajectories per coupled-simulator call
+    explorer_overrides: dict  # passed to flexgps.plotting.Explorer (empty: the paper's settings)
+    explorer_updates: int  # warm explorer updates timed
 
 
 def config(quick: bool) -> Config:
@@ -46,6 +48,8 @@ def config(quick: bool) -> Config:
             peer_generations=50,
             peer_seeds=2,
             simulator_batches=(1, 8),
+            explorer_overrides={"generations": 20, "points": 11},
+            explorer_updates=4,
         )
     return Config(
         quick=False,
@@ -63,4 +67,6 @@ def config(quick: bool) -> Config:
         peer_generations=200,
         peer_seeds=5,
         simulator_batches=(1, 10, 100),
+        explorer_overrides={},
+        explorer_updates=10,
     )

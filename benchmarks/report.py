@@ -216,6 +216,41 @@ def render(doc: dict[str, Any]) -> str:
             rows,
         )
 
+    lines += ["", "### Explorer update (`flexgps.explore`, paper-line, float64)", ""]
+    state = _section_state(doc, "explorer")
+    if state:
+        lines.append(f"_{state}_")
+    else:
+        s = doc["sections"]["explorer"]
+        parts, stiff = s["parts"], s["stiffer_arm"]
+        lines += _table(
+            ["quantity", "median (min–max), s"],
+            [
+                [
+                    f"{s['points']} points × {s['population']} × {s['generations']} generations, "
+                    f"{s['steps']} RK4 steps: first update (compiles)",
+                    _num(s["first_update_s"]),
+                ],
+                ["warm update (C1, EI, ρ, payload, duration)", _spread(s["update"])],
+                ["— plan (planner + the coupled judge's simulation)", _spread(parts["plan"])],
+                ["— simulate again for the figure + sampled error", _spread(parts["simulate"])],
+                ["— redraw (artists)", _spread(parts["draw"])],
+                ["render the figure to PNG (72 dpi)", _spread(s["render_png"])],
+                ["warm update with the obstacle on", _spread(s["update_with_obstacle"])],
+                [
+                    f"stiffer arm (EI = {_num(stiff['EI'])}, {stiff['steps']} steps): first",
+                    _num(stiff["first_update_s"]),
+                ],
+                ["stiffer arm: warm update", _spread(stiff["update"])],
+            ],
+        )
+        r = s["retraces"]
+        lines += [
+            "",
+            f"Retraces during the warm updates: planner {r['planner']}, simulator "
+            f"{r['simulator']}.",
+        ]
+
     lines += ["", "### CLI start (`flexgps run paper-line`, float64, fresh process)", ""]
     state = _section_state(doc, "cli")
     if state:

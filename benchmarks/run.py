@@ -30,6 +30,7 @@ MODULES = {
     "ga": "benchmarks.ga_generation",
     "planner": "benchmarks.planner_bench",
     "simulator": "benchmarks.simulator_bench",
+    "explorer": "benchmarks.explorer_bench",
     "cli": "benchmarks.cli_start",
     "peers": "benchmarks.peers",
 }
@@ -166,6 +167,14 @@ TARGETS = {
         150e6,
         _fitness_min_rate,
     ),
+    "explorer_update_s": (
+        "flexgps.explore update on paper-line (re-plan, simulate, redraw; warm, float64, "
+        "2 cores; section explorer)",
+        "s",
+        "<=",
+        0.5,
+        lambda s: json_get(s, "explorer", "update", "median_s"),
+    ),
     "cli_cached_over_cold": (
         "CLI second start (persistent compilation cache) / first start, wall time; 'well "
         "under' read as <= 0.5",
@@ -269,6 +278,7 @@ def header(cfg: Config, setup: dict[str, Any], selected: tuple[str, ...]) -> dic
             "ga": "float32",
             "planner": "float32",
             "peers": "float32 (JAX), float64 (NumPy)",
+            "explorer": "float64 (as in a notebook)",
             "cli": "float64 (the CLI default)",
         },
         "method": (

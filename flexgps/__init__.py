@@ -52,6 +52,8 @@ _EXPORTS = {
     "sweep": "flexgps.planning",
     "simulate": "flexgps.planning",
     "Simulation": "flexgps.physics",
+    "animate": "flexgps.plotting",
+    "explore": "flexgps.plotting",
 }
 _SUBPACKAGES = ("physics", "optim", "geometry", "planning", "io", "plotting", "cli")
 

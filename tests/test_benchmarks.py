@@ -114,6 +114,24 @@ def test_quick_simulator_section(quick_doc):
     assert sim["rows"][0]["batch_over_single"] == pytest.approx(1.0)
 
 
+def test_quick_explorer_section(quick_doc):
+    ex = quick_doc["sections"]["explorer"]
+    assert ex["points"] == 11 and ex["generations"] == 20 and ex["dtype"] == "float64"
+    # the warm updates re-plan with the compiled planner and simulator: nothing retraces
+    assert ex["retraces"] == {"planner": 0, "simulator": 0}
+    _positive_time(ex["update"])
+    for part in ("plan", "simulate", "draw"):
+        _positive_time(ex["parts"][part])
+    assert ex["parts"]["plan"]["median_s"] < ex["update"]["max_s"]
+    assert ex["update"]["repeats"] == config(True).explorer_updates
+    _positive_time(ex["render_png"])
+    _positive_time(ex["update_with_obstacle"])
+    assert ex["first_update_s"] > 0
+    # the stiffer arm (EI × 2: ω_max × √2) needs a finer step: the explorer's doubled grid
+    assert ex["stiffer_arm"]["steps"] == 2 * ex["steps"]
+    _positive_time(ex["stiffer_arm"]["update"])
+
+
 def test_quick_other_sections(quick_doc):
     s = quick_doc["sections"]
     ga = s["ga"]
@@ -332,6 +350,7 @@ def test_targets_logic():
         "ga_speedup_vs_pymoo": (None, None),  # peer skipped
         "sweep_over_one_run": (2.0, True),
         "fitness_evals_per_s": (1e8, False),  # the minimum over float32 paper rows, P >= 1e4
+        "explorer_update_s": (None, None),  # section not run
         "cli_cached_over_cold": (None, None),  # section not run
     }
 

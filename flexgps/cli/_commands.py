@@ -62,8 +62,10 @@ def cmd_scenarios(args) -> int:
 
 def cmd_run(args) -> int:
     from flexgps import io, planning
+    from flexgps.cli._animate import check_run_options
     from flexgps.geometry.obstacles import EndpointInsideWarning
 
+    check_run_options(args)
     scenario = planning.load_scenario(args.scenario)
     seed = args.seed
     overrides = _overrides(args)
@@ -105,6 +107,10 @@ def cmd_run(args) -> int:
 
         drawn = plotting.save_plan_figures(result, out, simulation=simulation)
         files.update({f"{k}.png": v for k, v in drawn.items()})
+    if args.animate:
+        from flexgps.cli._animate import write_run_animation
+
+        files["animation.gif"] = write_run_animation(args, result, simulation, out)
     progress(args, f"flexgps: wrote {', '.join(sorted(files))} to {out}")
     print(out / "result.json")
     if args.strict and result.warnings:

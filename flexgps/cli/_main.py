@@ -2,7 +2,8 @@
 
 ``flexgps scenarios`` lists the built-in scenarios (``--schema`` documents every TOML key);
 ``flexgps run NAME|FILE.toml [--out DIR] [--seed N]`` plans and writes result.json,
-trajectory.csv and the figures; ``flexgps sweep`` runs a batch over C1 and seeds.
+trajectory.csv and the figures; ``flexgps sweep`` runs a batch over C1 and seeds;
+``flexgps animate DIR|NAME|FILE.toml`` writes a GIF (or MP4) of the arm's motion.
 
 Bad input exits with status 2 and one line on stderr that names the problem (``--debug`` shows the
 traceback). Progress goes to stderr; stdout carries only the requested output.
@@ -16,7 +17,10 @@ import sys
 from pathlib import Path
 
 from flexgps import _checks as checks
+from flexgps.cli._animate import add_parser as add_animate_parser
+from flexgps.cli._animate import add_run_options as add_animate_run_options
 from flexgps.cli._commands import cmd_run, cmd_scenarios, cmd_sweep
+from flexgps.cli._compare import add_parser as add_compare_parser
 
 EXIT_BAD_INPUT = 2
 #: ``flexgps run --strict``: the plan was written, but it is not good (see its warnings).
@@ -108,6 +112,7 @@ def build_parser(*, one_line: bool = False) -> argparse.ArgumentParser:
         help=f"exit with status {EXIT_NOT_GOOD} when the plan is not good (any warning), "
         "after writing its files",
     )
+    add_animate_run_options(p)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("sweep", help="plan a batch over C1 values and seeds")
@@ -131,6 +136,9 @@ def build_parser(*, one_line: bool = False) -> argparse.ArgumentParser:
         "(default: the number of usable cores; 1 disables)",
     )
     p.set_defaults(func=cmd_sweep)
+
+    add_compare_parser(sub, common, SEED_ARG)
+    add_animate_parser(sub, common, SEED_ARG)
     return parser
 
 
