@@ -96,6 +96,41 @@ def dynamics_table(plans, rigid, smooth) -> list[str]:
     return rows
 
 
+COUPLED_CASES = ("fast-line", "fast-circle", "paper-line", "paper-circle")
+
+
+def coupled_table() -> list[str]:
+    """Rigid vs coupled plans under the coupled judge; plan() wall time once compiled."""
+    import time
+
+    import flexgps
+
+    def mm(value) -> str:
+        return f"{1e3 * value:.3g}"
+
+    rows = [
+        "| scenario | rigid plan: coupled error / residual (mm) "
+        "| coupled plan: coupled error / residual (mm) | ratio "
+        "| plan() warm, rigid → coupled (s) |",
+        "|---|---|---|---|---|",
+    ]
+    for name in COUPLED_CASES:
+        plans, walls = {}, {}
+        for d in ("rigid", "coupled"):
+            flexgps.plan(name, seed=0, deflection=d)  # compile
+            t0 = time.perf_counter()
+            plans[d] = flexgps.plan(name, seed=0, deflection=d)
+            walls[d] = time.perf_counter() - t0
+        r, c = plans["rigid"].dynamics, plans["coupled"].dynamics
+        rows.append(
+            f"| `{name}` | {mm(r.max_error_m)} / {mm(r.residual_vibration_m)} "
+            f"| {mm(c.max_error_m)} / {mm(c.residual_vibration_m)} "
+            f"| {c.max_error_m / r.max_error_m:.2g} "
+            f"| {walls['rigid']:.2g} → {walls['coupled']:.2g} |"
+        )
+    return rows
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.paper_cases", description=__doc__)
     parser.add_argument("--figures", type=Path, help="write the README's PNGs to this folder")
@@ -106,6 +141,11 @@ def main(argv=None) -> int:
         help="also the four cases under the coupled model, planned free, rigid and rigid + "
         "smooth timing (DESIGN §9)",
     )
+    parser.add_argument(
+        "--coupled",
+        action="store_true",
+        help="only the rigid vs coupled planner table (fast and paper cases; issue 11)",
+    )
     args = parser.parse_args(argv)
 
     import jax
@@ -113,6 +153,11 @@ def main(argv=None) -> int:
     jax.config.update("jax_enable_x64", True)
     import flexgps
 
+    if args.coupled:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", flexgps.PlanWarning)
+            print("\n".join(coupled_table()))
+        return 0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", flexgps.geometry.obstacles.EndpointInsideWarning)
         warnings.simplefilter("ignore", flexgps.PlanWarning)  # printed below, one line each

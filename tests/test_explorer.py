@@ -182,6 +182,7 @@ def test_explore_without_ipywidgets_says_how_to_install(monkeypatch, capsys):
 
 def test_widgets_drive_the_update(monkeypatch):
     import ipywidgets as widgets  # in the dev extra: the widgets run in the tests
+
     ex = plotting.Explorer("paper-line", **SMALL)
     box = _widgets.widget(ex)
     sliders = [w for w in box.children[0].children[0].children]

@@ -20,11 +20,14 @@ from jupyter_client.manager import AsyncKernelManager
 from nbclient import NotebookClient
 
 NOTEBOOK_DIR = Path(__file__).resolve().parents[1] / "notebooks"
+#: Every notebook, in order (one per line: add a new one here).
 EXPECTED = (
     "01_reproduce_paper.ipynb",
     "02_weight_sweep.ipynb",
     "03_obstacles.ipynb",
     "04_dynamics.ipynb",
+    "05_fast_moves.ipynb",
+    "06_explore.ipynb",
 )
 NOTEBOOKS = [NOTEBOOK_DIR / name for name in EXPECTED]
 
@@ -53,7 +56,7 @@ def code_cells(nb):
     return [c for c in nb.cells if c.cell_type == "code"]
 
 
-def test_the_four_notebooks_exist():
+def test_the_expected_notebooks_exist():
     found = sorted(p.name for p in NOTEBOOK_DIR.glob("*.ipynb"))
     assert found == sorted(EXPECTED)
 

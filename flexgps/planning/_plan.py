@@ -65,6 +65,8 @@ class Plan:
         branch flips, an endpoint or a link inside an obstacle, a coupled error far above the
         sampled one, joint rates outside the coupled model's range); empty means it is good.
       compile_time_s, run_time_s: compile time (0.0 if cached) and the compiled call's time.
+      simulation: the coupled judge's :class:`~flexgps.physics.Simulation` (numpy, with the
+        desired path), which ``flexgps.simulate(plan)`` returns without simulating again.
     """
 
     scenario: Scenario
@@ -85,6 +87,7 @@ class Plan:
     warnings: tuple[str, ...]
     compile_time_s: float
     run_time_s: float
+    simulation: Any = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def summary(self) -> dict[str, Any]:
@@ -210,7 +213,7 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
         )
     if stage is not None:
         messages += inversion.diagnose(stage)
-    dynamics, lines = coupled.check(s, prep.t, theta, prep.targets, float(np.max(error)))
+    dynamics, lines, sim = coupled.judge(s, prep.t, theta, prep.targets, float(np.max(error)))
     messages += lines
     return Plan(
         scenario=s,
@@ -229,6 +232,7 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
         dynamics=dynamics,
         inversion=stage,
         warnings=tuple(messages),
+        simulation=sim,
         compile_time_s=float(compile_s),
         run_time_s=float(run_s),
     )

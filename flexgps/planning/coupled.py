@@ -142,10 +142,17 @@ def check(scenario: Scenario, t, theta, targets, sampled_max_error: float):
       targets: (n, 2) the sampled desired path, m (after obstacle avoidance).
       sampled_max_error: the plan's sampled max tracking error, m (the far-above rule).
     """
+    record, lines, _ = judge(scenario, t, theta, targets, sampled_max_error)
+    return record, lines
+
+
+def judge(scenario: Scenario, t, theta, targets, sampled_max_error: float):
+    """:func:`check` and the simulation it judged: ``(DynamicsCheck, lines, Simulation)``."""
     t = np.asarray(t, dtype=float)
     with np.errstate(all="ignore"):  # a diverged simulation is reported, not raised
         sim, note = simulate(scenario, t, theta, targets)
-        return _judge(scenario, t, sim, note, sampled_max_error)
+        record, lines = _judge(scenario, t, sim, note, sampled_max_error)
+    return record, lines, sim
 
 
 def _judge(scenario: Scenario, t, sim: Simulation, note: str, sampled_max_error: float):
@@ -237,6 +244,7 @@ __all__ = [
     "arm_clearance",
     "check",
     "fine_desired",
+    "judge",
     "planner_model_tip",
     "simulate",
 ]
