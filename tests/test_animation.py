@@ -253,3 +253,21 @@ def test_cli_refuses_planning_options_for_a_folder_and_mp4_without_ffmpeg(
 
 def test_top_level_names():
     assert flexgps.animate is plotting.animate and flexgps.explore is plotting.explore
+
+
+def test_plan_and_simulation_animate_methods(small):
+    plan, sim = small
+    anim = plan.animate(speed=4.0, fps=2.0, dpi=40)
+    assert isinstance(anim, plotting.ArmAnimation)
+    anim.to_jshtml()  # rendered (an unrendered animation warns when deleted)
+    arm = plan.scenario.arm
+    free = flexgps.simulate(arm, t=plan.t, theta=plan.theta, settle=0.5)  # no path
+    motion = plotting.from_simulation(arm, free)
+    x = np.linspace(0.0, arm.L2, _motion.STATIONS)
+    np.testing.assert_allclose(motion.w, np.asarray(free.eta) @ shapes_np(arm.modal_basis(), x).T)
+    np.testing.assert_array_equal(motion.desired, np.asarray(free.tip))  # the tip's own trace
+    anim = free.animate(arm, speed=4.0, fps=2.0, dpi=40)
+    assert isinstance(anim, plotting.ArmAnimation)
+    anim.to_jshtml()
+    with pytest.raises(ValueError, match="one flexgps.physics.Simulation"):
+        plotting.from_simulation(arm, flexgps.simulate(arm, t=plan.t, theta=plan.theta[None]))

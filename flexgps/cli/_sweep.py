@@ -101,7 +101,7 @@ def _run_locked(args, out: Path, scenario, c1, seeds) -> int:
         },
     )
     if not args.no_figures and rows["c1"].size:
-        _pareto_figure(rows, scenario.name, out / "pareto.png")
+        _pareto_figure(rows, scenario, out / "pareto.png")
     progress(
         args,
         f"flexgps: sweep done in {wall:.1f} s (compile {result.compile_time_s:.1f} s); "
@@ -118,13 +118,23 @@ def progress_bar(total: int, *, quiet: bool):
     return tqdm(total=total, unit="member", disable=quiet, leave=True, dynamic_ncols=True)
 
 
-def _pareto_figure(rows, name: str, path: Path) -> None:
+def _pareto_figure(rows, scenario, path: Path) -> None:
+    """The GA stage's ΣEe against ΣDj; for the coupled planner, whose final plans carry the
+    trade-off (the pattern search erases it in the others), the final max error against ΣDj."""
     import matplotlib.pyplot as plt
 
     from flexgps import plotting
 
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    plotting.plot_pareto(rows["ga_error_sum_m"], rows["ga_dj_sum"], rows["c1"], ax=ax)
-    ax.set_title(f"{name}: GA stage, {rows['c1'].size} members")
+    n = rows["c1"].size
+    if scenario.deflection == "coupled":
+        ee, dj = rows["max_error_m"], rows["total_joint_displacement"]
+        plotting.plot_pareto(ee, dj, rows["c1"], ax=ax)
+        ax.set_xlabel("ΣDj of the coupled plan (rad²)")
+        ax.set_ylabel("max tracking error under the coupled model (m)")
+        ax.set_title(f"{scenario.name}: coupled plans, {n} members")
+    else:
+        plotting.plot_pareto(rows["ga_error_sum_m"], rows["ga_dj_sum"], rows["c1"], ax=ax)
+        ax.set_title(f"{scenario.name}: GA stage, {n} members")
     plotting.save_figure(fig, path)
     plt.close(fig)

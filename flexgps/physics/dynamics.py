@@ -187,6 +187,19 @@ class Simulation(NamedTuple):
     desired: jnp.ndarray | None = None
     error: jnp.ndarray | None = None
 
+    def animate(self, arm, **options):
+        """This simulation of ``arm`` as a Matplotlib animation: link 2 bent by
+        w(x, t) = φ̂(x)·η(t), the tip's trace (and the desired path when there is one).
+
+        ``options`` as :func:`flexgps.plotting.animate` (speed, fps, exaggeration, dpi, ...).
+        Reached through the top-level package, which imports Matplotlib lazily (as pandas'
+        ``DataFrame.plot``): the physics layer itself imports no plotting.
+        """
+        import flexgps
+
+        motion = flexgps.plotting.from_simulation(arm, self)
+        return flexgps.animate(motion, **options)
+
 
 def step_size(arm, omega_dt: float = OMEGA_DT) -> float:
     """The largest RK4 step of the rule ω_max·dt <= ``omega_dt`` (s)."""

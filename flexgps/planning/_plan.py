@@ -125,6 +125,18 @@ class Plan:
             out["arm_collision_instants"] = int(c.collisions.size)
         return out
 
+    def animate(self, **options):
+        """This plan's motion under the coupled model as a Matplotlib animation (inline in a
+        notebook): :func:`flexgps.plotting.animate` with the judge's simulation.
+
+        A convenience reached through the top-level package, which imports Matplotlib lazily
+        (as pandas' ``DataFrame.plot`` does): the planning layer itself imports no plotting.
+        """
+        import flexgps
+
+        options.setdefault("simulation", self.simulation)
+        return flexgps.animate(self, **options)
+
     def trajectory_columns(self) -> dict[str, np.ndarray]:
         """The columns of ``trajectory.csv`` (DESIGN §7)."""
         return {

@@ -25,7 +25,7 @@ from flexgps.plotting._common import LOG_RATIO
 from flexgps.plotting._compare import comparison_figure, plot_comparison
 from flexgps.plotting._dynamics import ERROR_FLOOR, plot_dynamics
 from flexgps.plotting._explorer import Explorer, ExplorerUpdate
-from flexgps.plotting._motion import Motion
+from flexgps.plotting._motion import Motion, from_simulation
 from flexgps.plotting._pareto import plot_pareto
 from flexgps.plotting._save import FIGURES, save_figure, save_plan_figures
 from flexgps.plotting._series import plot_convergence, plot_joint_angles, plot_tracking_error
@@ -39,6 +39,7 @@ __all__ = [
     "Explorer",
     "ExplorerUpdate",
     "Motion",
+    "from_simulation",
     "animate",
     "explore",
     "comparison_figure",

@@ -101,6 +101,34 @@ def from_plan(plan, simulation=None, *, stations: int = STATIONS) -> Motion:
     )
 
 
+def from_simulation(arm, simulation, *, name: str = "", stations: int = STATIONS) -> Motion:
+    """The motion of one :class:`~flexgps.physics.Simulation` of ``arm`` (any joint samples).
+
+    Without a path (``flexgps.simulate(arm, t=..., theta=...)``) the desired path is the tip's
+    own trace, and the settle is not marked (the simulation does not record where it starts).
+    """
+    sim = simulation
+    if not hasattr(sim, "eta") or np.ndim(sim.t) != 1:
+        raise ValueError("simulation must be one flexgps.physics.Simulation (not a batch)")
+    x = np.linspace(0.0, float(arm.L2), stations)
+    tip = np.asarray(sim.tip, dtype=float)
+    desired = tip if sim.desired is None else np.asarray(sim.desired, dtype=float)
+    return Motion(
+        name=name,
+        t=np.asarray(sim.t, dtype=float),
+        theta=np.asarray(sim.theta, dtype=float),
+        x=x,
+        w=_shapes(arm, x, sim.eta),
+        tip=tip,
+        desired=desired,
+        samples=desired[:0],
+        t_end=float(np.asarray(sim.t)[-1]),
+        L1=float(arm.L1),
+        L2=float(arm.L2),
+        obstacles=(),
+    )
+
+
 # ----------------------------------------------------------------------------------------------
 # A run folder
 # ----------------------------------------------------------------------------------------------
