@@ -272,3 +272,18 @@ def test_a_judge_too_large_to_simulate_is_refused_before_planning():
     # a coarser step the user chose is honoured
     coarse = flexgps.DynamicsOptions(dt=0.01)
     assert flexgps.planning.apply_overrides(sc, duration=1000.0, dynamics=coarse)
+
+
+def test_simulate_reuses_the_judges_simulation_only_while_it_is_the_plans():
+    import dataclasses
+
+    plan = flexgps.plan("paper-line", seed=0, **SMALL)
+    assert flexgps.simulate(plan) is plan.simulation  # no second simulation
+    moved = dataclasses.replace(plan, theta=plan.theta + 1e-3)
+    assert moved.judged_simulation() is None
+    sim = flexgps.simulate(moved)
+    assert sim is not plan.simulation
+    k = np.rint(plan.t / plan.dynamics.dt_s).astype(int)
+    np.testing.assert_allclose(sim.theta[k], moved.theta, atol=1e-12)
+    other = dataclasses.replace(plan, scenario=plan.scenario.replace(c1=0.5))
+    assert other.judged_simulation() is None

@@ -66,7 +66,8 @@ class Plan:
         sampled one, joint rates outside the coupled model's range); empty means it is good.
       compile_time_s, run_time_s: compile time (0.0 if cached) and the compiled call's time.
       simulation: the coupled judge's :class:`~flexgps.physics.Simulation` (numpy, with the
-        desired path), which ``flexgps.simulate(plan)`` returns without simulating again.
+        desired path), which ``flexgps.simulate(plan)`` returns without simulating again while
+        it is still this plan's (:meth:`judged_simulation`); simulation_of: what it simulated.
     """
 
     scenario: Scenario
@@ -88,6 +89,17 @@ class Plan:
     compile_time_s: float
     run_time_s: float
     simulation: Any = dataclasses.field(default=None, repr=False, compare=False)
+    simulation_of: Any = dataclasses.field(default=None, repr=False, compare=False)
+
+    def judged_simulation(self):
+        """The judge's simulation if it is still this plan's (the same scenario object, the
+        same t and θ: a ``dataclasses.replace`` that changes them invalidates it), else None."""
+        key = self.simulation_of
+        if self.simulation is None or key is None:
+            return None
+        scenario, t, theta = key
+        same = scenario is self.scenario and np.array_equal(t, self.t)
+        return self.simulation if same and np.array_equal(theta, self.theta) else None
 
     @property
     def summary(self) -> dict[str, Any]:
@@ -134,7 +146,7 @@ class Plan:
         """
         import flexgps
 
-        options.setdefault("simulation", self.simulation)
+        options.setdefault("simulation", self.judged_simulation())
         return flexgps.animate(self, **options)
 
     def trajectory_columns(self) -> dict[str, np.ndarray]:
@@ -245,6 +257,7 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
         inversion=stage,
         warnings=tuple(messages),
         simulation=sim,
+        simulation_of=(s, prep.t.copy(), theta.copy()),
         compile_time_s=float(compile_s),
         run_time_s=float(run_s),
     )

@@ -35,8 +35,9 @@ def simulate(plan_or_arm: Plan | Arm, t=None, theta=None, **options) -> Simulati
         if t is not None or theta is not None:
             raise TypeError("simulate(plan) takes the plan's own t and theta; pass no t or theta")
         plan = plan_or_arm
-        if not options and plan.simulation is not None:  # the judge's own, on its options
-            return plan.simulation
+        cached = plan.judged_simulation()
+        if not options and cached is not None:  # the judge's own, on its options
+            return cached
         sim, _ = coupled.simulate(plan.scenario, plan.t, plan.theta, plan.desired, **options)
         return sim
     if not isinstance(plan_or_arm, Arm):
