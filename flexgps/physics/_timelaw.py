@@ -53,6 +53,17 @@ class Spline(NamedTuple):
     M: jnp.ndarray
 
 
+def _knots(t) -> tuple[np.ndarray, np.ndarray]:
+    """(t, h): the knots as float64 (n >= 2, finite, strictly increasing) and their steps."""
+    t = np.asarray(t, dtype=np.float64)
+    if t.ndim != 1 or t.shape[0] < 2:
+        raise ValueError(f"the time law needs at least 2 samples in a (n,) array, got {t.shape}")
+    h = np.diff(t)
+    if not np.all(np.isfinite(h)) or np.any(h <= 0):
+        raise ValueError("the sample times must be finite and strictly increasing")
+    return t, h
+
+
 def not_a_knot_matrix(t) -> np.ndarray:
     """R (n, n) float64 with M = R·y for the not-a-knot spline through (t, y); n >= 2.
 
@@ -60,13 +71,8 @@ def not_a_knot_matrix(t) -> np.ndarray:
     6(δ_k − δ_{k−1}) with δ_k = (y_{k+1} − y_k)/h_k; rows 0 and n−1 are the not-a-knot conditions
     (M_1 − M_0)/h_0 = (M_2 − M_1)/h_1 and the same at the other end.
     """
-    t = np.asarray(t, dtype=np.float64)
+    t, h = _knots(t)
     n = t.shape[0]
-    if t.ndim != 1 or n < 2:
-        raise ValueError(f"the time law needs at least 2 samples in a (n,) array, got {t.shape}")
-    h = np.diff(t)
-    if not np.all(np.isfinite(h)) or np.any(h <= 0):
-        raise ValueError("the sample times must be finite and strictly increasing")
     if n == 2:  # the line: no curvature
         return np.zeros((2, 2))
     if n == 3:  # the parabola: M = 2·(δ_1 − δ_0)/(t_2 − t_0) everywhere
@@ -110,13 +116,8 @@ def system(t) -> System:
     super-diagonal h_1 − h_0²/h_1), in the last the mirror image: diagonally dominant for any
     positive steps, so the solve needs no pivoting.
     """
-    t = np.asarray(t, dtype=np.float64)
+    t, h = _knots(t)
     n = t.shape[0]
-    if t.ndim != 1 or n < 2:
-        raise ValueError(f"the time law needs at least 2 samples in a (n,) array, got {t.shape}")
-    h = np.diff(t)
-    if not np.all(np.isfinite(h)) or np.any(h <= 0):
-        raise ValueError("the sample times must be finite and strictly increasing")
     if n < 4:
         empty = np.zeros((0,))
         return System(empty, empty, empty, np.zeros(()), np.zeros(()))

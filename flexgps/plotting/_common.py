@@ -75,6 +75,25 @@ def _axes(ax: Axes | None, size: tuple[float, float]) -> Axes:
     return ax
 
 
+def _stacked_axes(axes, count: int, size: tuple[float, float]) -> tuple[Axes, ...]:
+    """``count`` axes stacked on a shared time axis: new ones when ``axes`` is None, else the
+    given ones checked (a sequence or array of exactly ``count`` Matplotlib Axes)."""
+    if axes is None:
+        _, made = plt.subplots(count, 1, sharex=True, figsize=size, layout="constrained")
+        return tuple(made)
+    if isinstance(axes, np.ndarray):
+        axes = list(axes.ravel())
+    if (
+        isinstance(axes, (str, bytes))
+        or not isinstance(axes, Sequence)
+        or len(axes) != count
+        or not all(isinstance(a, Axes) for a in axes)
+    ):
+        words = {2: "two", 3: "three"}.get(count, str(count))
+        raise TypeError(f"axes must be {words} matplotlib Axes or None, got {axes!r}")
+    return tuple(axes)
+
+
 def _use_log(values: Sequence[np.ndarray], log: bool | None) -> bool:
     if log is not None:
         if not isinstance(log, bool):

@@ -11,6 +11,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from flexgps.plotting._common import _stacked_axes
 from flexgps.plotting._dynamics import ERROR_FLOOR
 
 #: Figure size (in) of :func:`comparison_figure`.
@@ -51,22 +52,6 @@ def _rows(comparison) -> tuple:
     return tuple(rows)
 
 
-def _two_axes(axes) -> tuple[Axes, Axes]:
-    if axes is None:
-        _, made = plt.subplots(2, 1, sharex=True, figsize=SIZE, layout="constrained")
-        return tuple(made)
-    if isinstance(axes, np.ndarray):
-        axes = list(axes.ravel())
-    if (
-        isinstance(axes, (str, bytes))
-        or not isinstance(axes, Sequence)
-        or len(axes) != 2
-        or not all(isinstance(a, Axes) for a in axes)
-    ):
-        raise TypeError(f"axes must be two matplotlib Axes or None, got {axes!r}")
-    return tuple(axes)
-
-
 def plot_comparison(
     comparison, *, axes: Sequence[Axes] | None = None, floor: float = ERROR_FLOOR
 ) -> tuple[Axes, Axes]:
@@ -97,7 +82,7 @@ def plot_comparison(
     ):
         raise ValueError(f"floor must be a positive finite number (m), got {floor!r}")
     rows = _rows(comparison)
-    ax_err, ax_w = _two_axes(axes)
+    ax_err, ax_w = _stacked_axes(axes, 2, SIZE)
     cycle = iter(plt.rcParams["axes.prop_cycle"].by_key()["color"])
     for r in rows:
         colour = COLOURS.get(r.method) or next(cycle)

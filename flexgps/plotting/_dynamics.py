@@ -5,11 +5,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
-from flexgps.plotting._common import _SIZES, _array, _get, _title
+from flexgps.plotting._common import _SIZES, _array, _get, _stacked_axes, _title
 
 #: Default floor (m) of the log error axis: errors below it (zeros included) are drawn on it.
 ERROR_FLOOR = 1e-9
@@ -61,22 +60,6 @@ def _simulation(plan, sim, t: np.ndarray):
             f"[{t[0]:g}, {t[-1]:g}] s: sim is not this plan's simulation"
         )
     return sim, sim_t, error, w_tip, torque
-
-
-def _three_axes(axes) -> tuple[Axes, Axes, Axes]:
-    if axes is None:
-        _, made = plt.subplots(3, 1, sharex=True, figsize=_SIZES["dynamics"], layout="constrained")
-        return tuple(made)
-    if isinstance(axes, np.ndarray):
-        axes = list(axes.ravel())
-    if (
-        isinstance(axes, (str, bytes))
-        or not isinstance(axes, Sequence)
-        or len(axes) != 3
-        or not all(isinstance(a, Axes) for a in axes)
-    ):
-        raise TypeError(f"axes must be three matplotlib Axes or None, got {axes!r}")
-    return tuple(axes)
 
 
 def plot_dynamics(
@@ -138,7 +121,7 @@ def plot_dynamics(
             f"sampled_error must have shape {sim_t.shape} (one value per sim.t), "
             f"got {sampled.shape}"
         )
-    ax_err, ax_w, ax_tau = _three_axes(axes)
+    ax_err, ax_w, ax_tau = _stacked_axes(axes, 3, _SIZES["dynamics"])
     floor = float(floor)
 
     t_end = float(t[-1])
