@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-SECTIONS = ("fitness", "ga", "planner", "simulator", "explorer", "cli", "peers")
+SECTIONS = ("fitness", "ga", "planner", "simulator", "coupled", "explorer", "cli", "peers")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -26,6 +26,7 @@ class Config:
     peer_generations: int  # evosax / pymoo / flexgps on the same problem
     peer_seeds: int  # independent runs for the best-fitness statistics
     simulator_batches: tuple[int, ...]  # trajectories per coupled-simulator call
+    coupled_population: int  # section coupled: trajectories simulated per "GA generation"
     explorer_overrides: dict  # passed to flexgps.plotting.Explorer (empty: the paper's settings)
     explorer_updates: int  # warm explorer updates timed
 
@@ -48,6 +49,7 @@ def config(quick: bool) -> Config:
             peer_generations=50,
             peer_seeds=2,
             simulator_batches=(1, 8),
+            coupled_population=8,
             explorer_overrides={"generations": 20, "points": 11},
             explorer_updates=4,
         )
@@ -67,6 +69,7 @@ def config(quick: bool) -> Config:
         peer_generations=200,
         peer_seeds=5,
         simulator_batches=(1, 10, 100),
+        coupled_population=100,
         explorer_overrides={},
         explorer_updates=10,
     )

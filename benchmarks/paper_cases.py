@@ -96,7 +96,15 @@ def dynamics_table(plans, rigid, smooth) -> list[str]:
     return rows
 
 
-COUPLED_CASES = ("fast-line", "fast-circle", "paper-line", "paper-circle")
+COUPLED_CASES = (
+    "fast-line",
+    "fast-circle",
+    "fast-obstacle",
+    "paper-line",
+    "paper-circle",
+    "paper-obstacle-1",
+    "paper-obstacle-2",
+)
 
 
 def coupled_table() -> list[str]:
@@ -110,9 +118,9 @@ def coupled_table() -> list[str]:
 
     rows = [
         "| scenario | rigid plan: coupled error / residual (mm) "
-        "| coupled plan: coupled error / residual (mm) | ratio "
+        "| coupled plan: coupled error / residual (mm) | ratio | step kept α "
         "| plan() warm, rigid → coupled (s) |",
-        "|---|---|---|---|---|",
+        "|---|---|---|---|---|---|",
     ]
     for name in COUPLED_CASES:
         plans, walls = {}, {}
@@ -125,7 +133,7 @@ def coupled_table() -> list[str]:
         rows.append(
             f"| `{name}` | {mm(r.max_error_m)} / {mm(r.residual_vibration_m)} "
             f"| {mm(c.max_error_m)} / {mm(c.residual_vibration_m)} "
-            f"| {c.max_error_m / r.max_error_m:.2g} "
+            f"| {c.max_error_m / r.max_error_m:.2g} | {plans['coupled'].inversion.step_fraction:g} "
             f"| {walls['rigid']:.2g} → {walls['coupled']:.2g} |"
         )
     return rows

@@ -216,6 +216,36 @@ def render(doc: dict[str, Any]) -> str:
             rows,
         )
 
+    lines += ["", "### Coupled planner (fast-line, float64)", ""]
+    state = _section_state(doc, "coupled")
+    if state:
+        lines.append(f"_{state}_")
+    else:
+        c = doc["sections"]["coupled"]
+        g, inv = c["generation"], c["inversion"]
+        lines += _table(
+            ["quantity", "value"],
+            [
+                ["warm plan(), rigid, s", _spread(c["rigid"]["warm"])],
+                ["warm plan(), coupled, s", _spread(c["coupled"]["warm"])],
+                ["coupled / rigid", _num(c["coupled_over_rigid"])],
+                [
+                    "coupled error, rigid → coupled plan, mm",
+                    f"{c['max_error_m']['rigid'] * 1e3:.3g} → "
+                    f"{c['max_error_m']['coupled'] * 1e3:.3g}",
+                ],
+                [
+                    "inversion: steps, exit, step kept",
+                    f"{inv['iterations']}, {inv['exit']}, {inv['step_fraction']:g}",
+                ],
+                [
+                    f"simulator, population {g['population']} ({g['steps']} RK4 steps): "
+                    "one generation, s",
+                    _spread(g["warm"]),
+                ],
+            ],
+        )
+
     lines += ["", "### Explorer update (`flexgps.explore`, paper-line, float64)", ""]
     state = _section_state(doc, "explorer")
     if state:

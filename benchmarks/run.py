@@ -30,6 +30,7 @@ MODULES = {
     "ga": "benchmarks.ga_generation",
     "planner": "benchmarks.planner_bench",
     "simulator": "benchmarks.simulator_bench",
+    "coupled": "benchmarks.coupled_bench",
     "explorer": "benchmarks.explorer_bench",
     "cli": "benchmarks.cli_start",
     "peers": "benchmarks.peers",
@@ -166,6 +167,14 @@ TARGETS = {
         ">=",
         150e6,
         _fitness_min_rate,
+    ),
+    "coupled_over_rigid_plan": (
+        "flexgps.plan('fast-line') warm wall time, deflection = 'coupled' / 'rigid' (the same "
+        "process; float64; section coupled; issue 11)",
+        "x",
+        "<=",
+        10.0,
+        lambda s: json_get(s, "coupled", "coupled_over_rigid"),
     ),
     "explorer_update_s": (
         "flexgps.explore update on paper-line (re-plan, simulate, redraw; warm, float64, "

@@ -114,6 +114,21 @@ def test_quick_simulator_section(quick_doc):
     assert sim["rows"][0]["batch_over_single"] == pytest.approx(1.0)
 
 
+def test_quick_coupled_section(quick_doc):
+    c = quick_doc["sections"]["coupled"]
+    assert c["scenario"] == "fast-line" and c["dtype"] == "float64"
+    for d in ("rigid", "coupled"):
+        _positive_time(c[d]["warm"])
+    ratio = c["coupled"]["warm"]["median_s"] / c["rigid"]["warm"]["median_s"]
+    assert c["coupled_over_rigid"] == pytest.approx(ratio)
+    # the inversion does its job even on the quick run's GA settings
+    assert c["max_error_m"]["coupled"] < c["max_error_m"]["rigid"]
+    g = c["generation"]
+    assert g["population"] == config(True).coupled_population and g["finite"]
+    assert g["steps"] > 1000  # 2 s motion + 1 s settle at the fast arm's step of ~2 ms
+    _positive_time(g["warm"])
+
+
 def test_quick_explorer_section(quick_doc):
     ex = quick_doc["sections"]["explorer"]
     assert ex["points"] == 11 and ex["generations"] == 20 and ex["dtype"] == "float64"
@@ -314,6 +329,7 @@ def test_targets_logic():
         "ga": {"generation": {"us": 9.0}},
         "peers": {"speedup_per_generation": {"evosax": 4.0, "pymoo": None}},
         "planner": {"sweep": {"sweep_over_one_run": 2.0}},
+        "coupled": {"coupled_over_rigid": 12.0},
         "fitness": {
             "rows": [
                 {
@@ -350,6 +366,7 @@ def test_targets_logic():
         "ga_speedup_vs_pymoo": (None, None),  # peer skipped
         "sweep_over_one_run": (2.0, True),
         "fitness_evals_per_s": (1e8, False),  # the minimum over float32 paper rows, P >= 1e4
+        "coupled_over_rigid_plan": (12.0, False),
         "explorer_update_s": (None, None),  # section not run
         "cli_cached_over_cold": (None, None),  # section not run
     }

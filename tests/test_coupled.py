@@ -287,3 +287,25 @@ def test_simulate_reuses_the_judges_simulation_only_while_it_is_the_plans():
     np.testing.assert_allclose(sim.theta[k], moved.theta, atol=1e-12)
     other = dataclasses.replace(plan, scenario=plan.scenario.replace(c1=0.5))
     assert other.judged_simulation() is None
+
+
+def test_a_float32_simulation_is_matched_on_the_grids_float64_instants():
+    # A float32 user (JAX's default) once got "the simulation grid does not hold the sample
+    # instants" from every 10 s coupled plan: the simulation's own float32 t drifts by ~1e-6 s
+    # over 4900 steps. The judge now carries the grid's float64 instants.
+    sc = flexgps.load_scenario("paper-line").replace(deflection="rigid")
+    path, theta = _on_path(sc)
+    theta32 = np.asarray(theta, np.float32)
+    raw = flexgps.simulate(sc.arm, path.t, theta32, settle=sc.dynamics.settle)
+    g = flexgps.physics.dynamics.grid(sc.arm, path.t, settle=sc.dynamics.settle)
+    k = g.sample_indices()
+    np.testing.assert_array_equal(k, np.arange(path.t.shape[0]) * (g.n_motion // 50))
+    assert raw.t.dtype == np.float32 and np.max(np.abs(raw.t[k] - path.t)) > 1e-7  # the drift
+    sim, _ = coupled.simulate(sc, path.t, theta32, path.xy)
+    assert sim.t.dtype == np.float64 and sim.tip.dtype == np.float32
+    np.testing.assert_allclose(sim.t[k], path.t, rtol=0.0, atol=1e-12)
+    # The samples lie on the path, so the float32 simulation's error at rest is the float32
+    # rounding of the IK (≈ 1e-7 m), far below the coupled motion error.
+    assert sim.error[0] < 1e-6
+    with pytest.raises(ValueError, match="not on the simulation grid"):
+        flexgps.physics.dynamics.grid(sc.arm, path.t**1.1, settle=0.0).sample_indices()

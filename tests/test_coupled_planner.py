@@ -6,6 +6,7 @@ checks the judge against independent references). The Levenberg–Marquardt solv
 against closed forms (linear least squares by numpy's lstsq, Rosenbrock's minimum).
 """
 
+import dataclasses
 from pathlib import Path
 
 import jax
@@ -127,16 +128,75 @@ def test_the_fast_scenario_files_are_the_builtins():
         flexgps.plan("paper-line", deflection="elastic")
 
 
+#: Seed noise of a coupled fast-line sweep, measured over C1 ∈ {0.1, 0.3, 0.5, 0.7, 0.8, 0.9,
+#: 0.95} × seeds 0–2 (x64): the spread over seeds of the mean sampled error is at most 0.71 % of
+#: it, of the joint motion ΣDj at most 4.0e-6 rad². The bounds are those, rounded up.
+SEED_NOISE_ERROR = 0.01
+SEED_NOISE_DJ = 1e-5
+
+
 def test_a_sweep_of_the_coupled_planner_is_vmapped_equals_its_plans_and_trades(fast_line):
-    res = flexgps.sweep("fast-line", c1=[0.3, 0.9], seeds=[0])
-    low = flexgps.plan("fast-line", seed=0, c1=0.3)
-    # One vmapped inversion for both members: the same numbers as the single plans (the same
+    c1, seeds = [0.1, 0.5, 0.9], [0, 1]
+    res = flexgps.sweep("fast-line", c1=c1, seeds=seeds)
+    member = {(float(c), int(s)): i for i, (c, s) in enumerate(zip(res.c1, res.seed, strict=True))}
+    # One vmapped inversion for all members: the same numbers as the single plans (the same
     # operations batched; measured 9e-16 rad).
-    np.testing.assert_allclose(res.theta[0], low.theta, atol=1e-9)
-    np.testing.assert_allclose(res.theta[1], fast_line["coupled"].theta, atol=1e-9)
-    assert res.max_error[1] == pytest.approx(fast_line["coupled"].summary["max_error_m"], rel=1e-6)
-    # The trade-off: more weight on the error, less error and more joint motion (measured
-    # 0.267 → 0.135 mm and 1.25893 → 1.25914 rad²; one seed, the GA stage converged, so no
-    # seed noise enters the inversion's start beyond 1e-6 rad).
-    assert res.max_error[1] < 0.75 * res.max_error[0]
-    assert res.total_joint_displacement[1] > res.total_joint_displacement[0]
+    low = flexgps.plan("fast-line", seed=1, c1=0.1)
+    np.testing.assert_allclose(res.theta[member[0.1, 1]], low.theta, atol=1e-9)
+    np.testing.assert_allclose(res.theta[member[0.9, 0]], fast_line["coupled"].theta, atol=1e-9)
+    assert res.max_error[member[0.9, 0]] == pytest.approx(
+        fast_line["coupled"].summary["max_error_m"], rel=1e-6
+    )
+    error = np.array([[res.mean_error[member[c, s]] for s in seeds] for c in c1])
+    dj = np.array([[res.total_joint_displacement[member[c, s]] for s in seeds] for c in c1])
+    # Within one C1 the seeds agree to the measured noise ...
+    assert np.all(np.ptp(error, axis=1) <= SEED_NOISE_ERROR * error.mean(axis=1))
+    assert np.all(np.ptp(dj, axis=1) <= SEED_NOISE_DJ)
+    # ... and across C1 the trade-off is monotone beyond it, for every seed: more weight on the
+    # error, less error and more joint motion (measured 0.722 → 0.0866 → 0.0177 mm and
+    # 1.25774 → 1.25899 → 1.25914 rad²).
+    assert np.all(error[1:] < (1.0 - SEED_NOISE_ERROR) * error[:-1])
+    assert np.all(dj[1:] > dj[:-1] + SEED_NOISE_DJ)
+
+
+@pytest.fixture(scope="module")
+def paper_pair():
+    return {d: flexgps.plan("paper-obstacle-2", seed=0, deflection=d) for d in ("rigid", "coupled")}
+
+
+def test_the_coupled_plan_is_never_worse_than_its_start_on_a_paper_case(paper_pair):
+    rigid, coupled = paper_pair["rigid"], paper_pair["coupled"]
+    # The acceptance step keeps a fraction of the solver's step whose largest errors, during the
+    # motion and after it, are no larger than the start's (measured: α = 0.25, 2.35 → 2.13 mm
+    # and 2.13 → 1.64 mm residual). The judge's figures are on its own grid, the same as the
+    # solver's, so the comparison is exact up to rounding.
+    assert 0.0 < coupled.inversion.step_fraction < 1.0
+    assert coupled.dynamics.max_error_m <= rigid.dynamics.max_error_m * (1 + 1e-9)
+    assert coupled.dynamics.residual_vibration_m <= rigid.dynamics.residual_vibration_m
+    assert coupled.inversion.start_max_error_m == pytest.approx(rigid.dynamics.max_error_m)
+
+
+def test_an_inversion_that_only_makes_the_peak_worse_keeps_its_start():
+    # paper-circle's uniform timing starts with a velocity jump: the 10 mm transient at
+    # t = 0.12 s is the largest error, and every fraction of the solver's step (which lowers the
+    # mean square) raises it, so the plan is the rigid one, and says so in one line.
+    rigid = flexgps.plan("paper-circle", seed=0, deflection="rigid")
+    coupled = flexgps.plan("paper-circle", seed=0, deflection="coupled")
+    assert coupled.inversion.step_fraction == 0.0
+    np.testing.assert_array_equal(coupled.theta, rigid.theta)
+    assert coupled.dynamics.max_error_m == pytest.approx(rigid.dynamics.max_error_m, rel=1e-12)
+    (line,) = [w for w in coupled.warnings if "kept the rigid start plan" in w]
+    assert "raised the largest tip error" in line
+
+
+def test_a_move_too_fast_for_the_model_says_so():
+    # fast-line in 0.4 s instead of 2: the inversion meets its tolerance in its own terms, but
+    # the motion it plans deflects the tip by 0.12 m (19 % of L2), outside the linear modal
+    # model's range, and the plan says so (and is not ok) instead of claiming 9 mm.
+    sc = flexgps.load_scenario("fast-line")
+    sc = sc.replace(path=dataclasses.replace(sc.path, duration=0.4))
+    with pytest.warns(flexgps.PlanWarning, match="large deflection"):
+        plan = flexgps.plan(sc, seed=0)
+    assert not plan.summary["ok"]
+    (line,) = [w for w in plan.warnings if "large deflection" in w]
+    assert "over 5% of L2" in line and "linear modal model does not hold" in line

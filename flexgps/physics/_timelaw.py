@@ -18,10 +18,12 @@ memory and time stay linear in n. :func:`not_a_knot_matrix` is the dense map M =
 the reference (n × n: small n only).
 
 Outside [t_0, t_{n−1}] the law is the end pieces extended; the simulator uses it only inside.
+:class:`Grid` is the simulator's fixed step over the law, with its float64 instants.
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import jax
@@ -29,6 +31,8 @@ import jax.numpy as jnp
 import numpy as np
 
 __all__ = [
+    "Grid",
+    "grid_steps",
     "Spline",
     "System",
     "evaluate",
@@ -168,3 +172,46 @@ def evaluate(sp: Spline, s):
     rate = (m1 * b**2 - m0 * a**2) / (2.0 * h) + c1 - c0
     accel = (m0 * a + m1 * b) / h
     return value, rate, accel
+
+
+def grid_steps(t: np.ndarray, dt_max: float) -> tuple[int, float]:
+    """Motion steps and dt <= dt_max; knots fall on the grid when the samples are uniform."""
+    h = np.diff(t)
+    duration = float(t[-1] - t[0])
+    if np.allclose(h, h[0], rtol=1e-9, atol=0.0):
+        n = len(h) * max(1, math.ceil(float(h[0]) / dt_max * (1.0 - 1e-12)))
+    else:
+        n = max(1, math.ceil(duration / dt_max * (1.0 - 1e-12)))
+    return n, duration / n
+
+
+class Grid(NamedTuple):
+    """The fine grid of a simulation, set up at Python level (``flexgps.physics.dynamics.grid``).
+
+    Attributes:
+      knots: (n,) float64 sample times, s; law: the time law's tridiagonal system
+        (:func:`system`, O(n)).
+      step: the RK4 step, s; n_motion, n_settle: steps of the motion and of the settle.
+    """
+
+    knots: np.ndarray
+    law: System
+    step: float
+    n_motion: int
+    n_settle: int
+
+    @property
+    def steps(self) -> int:
+        return self.n_motion + self.n_settle
+
+    def instants(self) -> np.ndarray:
+        """(steps + 1,) ``t_0 + j·step`` in float64, s (a float32 simulation's t drifts ~1e-6 s)."""
+        return float(self.knots[0]) + self.step * np.arange(self.steps + 1, dtype=np.float64)
+
+    def sample_indices(self) -> np.ndarray:
+        """(n,) grid indices of the samples, or ValueError when they are not on the grid."""
+        t = self.instants()
+        k = np.clip(np.searchsorted(t, self.knots - 1e-9), 0, t.shape[0] - 1)
+        if not np.allclose(t[k], self.knots, rtol=0.0, atol=1e-9 * max(1.0, float(t[-1]))):
+            raise ValueError("the samples are not on the simulation grid (non-uniform times)")
+        return k

@@ -282,35 +282,7 @@ def _run_batch(coef, knots, law, theta, eta0, dt, n_motion, **static):
     return jax.vmap(one, in_axes=axes)(coef, knots, law, theta, eta0, dt, n_motion)
 
 
-def _grid(t: np.ndarray, dt_max: float) -> tuple[int, float]:
-    """Motion steps and dt <= dt_max; knots fall on the grid when the samples are uniform."""
-    h = np.diff(t)
-    duration = float(t[-1] - t[0])
-    if np.allclose(h, h[0], rtol=1e-9, atol=0.0):
-        n = len(h) * max(1, math.ceil(float(h[0]) / dt_max * (1.0 - 1e-12)))
-    else:
-        n = max(1, math.ceil(duration / dt_max * (1.0 - 1e-12)))
-    return n, duration / n
-
-
-class Grid(NamedTuple):
-    """The fine grid of a simulation, set up at Python level (:func:`grid`).
-
-    Attributes:
-      knots: (n,) float64 sample times, s; law: the time law's tridiagonal system
-        (:func:`flexgps.physics._timelaw.system`, O(n)).
-      step: the RK4 step, s; n_motion, n_settle: steps of the motion and of the settle.
-    """
-
-    knots: np.ndarray
-    law: _timelaw.System
-    step: float
-    n_motion: int
-    n_settle: int
-
-    @property
-    def steps(self) -> int:
-        return self.n_motion + self.n_settle
+Grid = _timelaw.Grid
 
 
 def grid(arm, t, *, dt=None, settle: float = 2.0) -> Grid:
@@ -319,7 +291,7 @@ def grid(arm, t, *, dt=None, settle: float = 2.0) -> Grid:
     law = _timelaw.system(knots)
     settle = checks.real(settle, "simulate: settle", minimum=0.0, unit="s")
     dt_max = step_size(arm) if dt is None else checks.real(dt, "simulate: dt", positive=True)
-    n_motion, step = _grid(knots, dt_max)
+    n_motion, step = _timelaw.grid_steps(knots, dt_max)
     n_settle = math.ceil(settle / step * (1.0 - 1e-12)) if settle > 0 else 0
     return Grid(knots, law, step, n_motion, n_settle)
 

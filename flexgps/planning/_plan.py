@@ -18,6 +18,7 @@ import numpy as np
 
 from flexgps.optim import ga
 from flexgps.optim import pattern_search as ps
+from flexgps.physics import dynamics
 from flexgps.planning import coupled, evaluate, inversion
 from flexgps.planning._compile import compiled_plan
 from flexgps.planning._core import PointTrace
@@ -266,10 +267,8 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
 def _sampled_deflection(s: Scenario, prep: Prepared, theta) -> np.ndarray:
     """(n,) w(L2, t_k) of the coupled simulation of ``theta`` at the sample instants, m."""
     sim, _ = coupled.simulate(s, prep.t, theta, prep.targets)
-    k = np.clip(np.searchsorted(sim.t, prep.t - 1e-9), 0, sim.t.shape[0] - 1)
-    if not np.allclose(sim.t[k], prep.t, rtol=0.0, atol=1e-9):
-        raise RuntimeError("the simulation grid does not hold the sample instants")
-    return np.asarray(sim.w_tip[k], dtype=float)
+    g = dynamics.grid(s.arm, prep.t, dt=s.dynamics.dt, settle=s.dynamics.settle)
+    return np.asarray(sim.w_tip[g.sample_indices()], dtype=float)
 
 
 def check_seed(seed) -> int:

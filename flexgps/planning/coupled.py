@@ -26,7 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from flexgps.geometry import obstacles
-from flexgps.physics import Simulation, deflection, kinematics
+from flexgps.physics import Simulation, deflection, dynamics, kinematics
 from flexgps.physics import simulate as simulate_samples
 from flexgps.physics.beam import shapes_np
 from flexgps.planning import evaluate
@@ -60,7 +60,7 @@ def fine_desired(scenario: Scenario, t, targets, sim_t) -> tuple[np.ndarray, str
     instead and the note says so.
     """
     t, sim_t = np.asarray(t, dtype=float), np.asarray(sim_t, dtype=float)
-    motion = int(np.count_nonzero(_in_motion(t, sim_t)))
+    motion = int(np.count_nonzero(in_motion(t, sim_t)))
     note = ""
     try:
         with warnings.catch_warnings():  # the coarse path's checks already reported these
@@ -77,7 +77,7 @@ def fine_desired(scenario: Scenario, t, targets, sim_t) -> tuple[np.ndarray, str
     return np.concatenate([xy, held], axis=0), note
 
 
-def _in_motion(t: np.ndarray, sim_t: np.ndarray) -> np.ndarray:
+def in_motion(t: np.ndarray, sim_t: np.ndarray) -> np.ndarray:
     """(T,) bool, the grid instants of the motion [t_0, t_{n−1}] (the rest is the settle)."""
     return sim_t <= t[-1] + 1e-9 * max(1.0, abs(float(t[-1])))
 
@@ -92,7 +92,9 @@ def simulate(scenario: Scenario, t, theta, targets, **overrides) -> tuple[Simula
     opts = scenario.dynamics
     options = {"dt": opts.dt, "settle": opts.settle, "jumps": opts.jumps, **overrides}
     sim = simulate_samples(scenario.arm, t, theta, **options)
-    sim = jax.tree_util.tree_map(np.asarray, sim)
+    g = dynamics.grid(scenario.arm, t, dt=options["dt"], settle=options["settle"])
+    # The grid's float64 instants: a float32 simulation's own t drifts by ~1e-6 s over 10 s.
+    sim = jax.tree_util.tree_map(np.asarray, sim)._replace(t=g.instants())
     desired, note = fine_desired(scenario, t, targets, sim.t)
     with np.errstate(all="ignore"):  # a diverged simulation is reported by the judge
         error = np.linalg.norm(sim.tip - desired, axis=-1)
@@ -157,7 +159,7 @@ def judge(scenario: Scenario, t, theta, targets, sampled_max_error: float):
 
 def _judge(scenario: Scenario, t, sim: Simulation, note: str, sampled_max_error: float):
     opts, arm = scenario.dynamics, scenario.arm
-    motion = _in_motion(t, sim.t)
+    motion = in_motion(t, sim.t)
     settle = ~motion
     err = sim.error[motion]
     believed = planner_model_tip(scenario, sim)[motion] - sim.desired[motion]
@@ -244,6 +246,7 @@ __all__ = [
     "arm_clearance",
     "check",
     "fine_desired",
+    "in_motion",
     "judge",
     "planner_model_tip",
     "simulate",

@@ -6,19 +6,27 @@ Then the interior joint samples θ_1..θ_{n−2} are moved together (the first a
 starts undeformed at rest and ends held) to minimise, under the coupled simulation on the fine
 grid,
 
-    J(θ) = C1 · mean_j e(t_j)² / e_ref² + C2 · Σ_k ‖θ_k − θ_{k−1}‖² / Dj_ref,
+    J(θ) = C1 · ½ (E_motion / E_motion,ref + E_settle / E_settle,ref)
+         + C2 · Σ_k ‖θ_k − θ_{k−1}‖² / Dj_ref,      E = mean_j e(t_j)² over the phase,
 
-with e(t_j) the tip's distance to the path's continuous form over the motion *and* the settle
-(so residual vibration counts), and e_ref, Dj_ref the rigid plan's values (J = 1 there: the
-weights trade relative improvements, dimensionless). J is a sum of squares, smooth in θ and
-nearly linear in it near the rigid plan (the modal equations are linear in η for a given
-motion), so Levenberg–Marquardt (:mod:`flexgps.optim.least_squares`) with the Jacobian through
-the simulator by ``jax.jacfwd`` converges in a few steps. This is a stable, non-causal inversion:
-the least squares over the whole trajectory lets the joints act before the tip must move, which a
-causal per-sample correction cannot (tip tracking of a flexible link is non-minimum-phase; the
-naive fixed point "re-plan with the simulated w(t_k)" diverges, DESIGN §9). Measured on the
-paper's arm, a 2 s smooth line of 41 samples: the rigid plan's 6.1 mm coupled error falls to
-0.14 mm in two steps.
+with e(t_j) the tip's distance to the path's continuous form, during the motion and during the
+settle (residual vibration), each relative to the start plan's (J = 1 there: the weights trade
+relative improvements, dimensionless). The two phases are normalised apart because a residual
+vibration much larger than the motion error (a move that stops with a velocity jump, as the
+paper's uniform timing does) would otherwise dominate one pooled mean, and the solver would buy
+a smaller residual with a larger error on the path: measured on paper-line, pooled, the motion
+error rose from 0.77 to 5.2 mm while the residual fell from 6.7 to 2.6 mm.
+
+J is a sum of squares, smooth in θ and nearly linear in it near the rigid plan (the modal
+equations are linear in η for a given motion), so Levenberg–Marquardt
+(:mod:`flexgps.optim.least_squares`) with the Jacobian through the simulator by ``jax.jacfwd``
+converges in a few steps. This is a stable, non-causal inversion: the least squares over the
+whole trajectory lets the joints act before the tip must move, which a causal per-sample
+correction cannot (tip tracking of a flexible link is non-minimum-phase; the naive fixed point
+"re-plan with the simulated w(t_k)" diverges, DESIGN §9). An acceptance step (:func:`_accept`)
+then keeps the part of the solver's step that raises neither maximum the judge reports, so the
+coupled plan is never worse than its start on them. Measured on the paper's arm, a 2 s smooth
+line of 41 samples: the rigid plan's 6.1 mm coupled error falls to 0.165 mm in four steps.
 """
 
 from __future__ import annotations
@@ -48,35 +56,75 @@ class Target(NamedTuple):
 
     Attributes:
       theta: (n, 2) the start plan's joint samples, rad (its ends stay).
-      desired: (T, 2) the path on the fine grid, m; weight: () √(1/T) of each instant's error.
-      c1: () weight of the error term (C2 = 1 − C1); e_ref: () m; dj_ref: () rad².
+      desired: (T, 2) the path on the fine grid, m; weight: (T,) 1/m, each instant's error
+        weight, √(1/(2·T_phase·E_phase,ref)) (√(1/(T·E_ref)) without a settle).
+      c1: () weight of the error term (C2 = 1 − C1); dj_ref: () rad².
+      motion: (T,) bool, the instants of the motion (the rest is the settle).
     """
 
     theta: jax.Array
     desired: jax.Array
     weight: jax.Array
     c1: jax.Array
-    e_ref: jax.Array
     dj_ref: jax.Array
+    motion: jax.Array
 
 
 def _samples(theta_start, x):
     return jnp.concatenate([theta_start[:1], x.reshape(-1, 2), theta_start[-1:]])
 
 
-def _residual(coef, g: dynamics.Grid, steps: int, jumps: bool, target: Target, x):
+def _residuals(coef, g: dynamics.Grid, steps: int, jumps: bool, target: Target, x):
+    """(the residual vector r, J = ‖r‖², and the tip's distance to the path (T,), m)."""
     theta = _samples(target.theta, x)
     sim = dynamics.trajectory(coef, g, theta, steps=steps, jumps=jumps)
-    err = ((sim.tip - target.desired) * target.weight).ravel() / target.e_ref
+    diff = sim.tip - target.desired
+    err = (diff * target.weight[:, None]).ravel()
     dj = jnp.diff(theta, axis=0).ravel() / jnp.sqrt(target.dj_ref)
-    return jnp.concatenate([jnp.sqrt(target.c1) * err, jnp.sqrt(1.0 - target.c1) * dj])
+    return jnp.concatenate([jnp.sqrt(target.c1) * err, jnp.sqrt(1.0 - target.c1) * dj]), diff
+
+
+def _residual(coef, g, steps, jumps, target, x):
+    return _residuals(coef, g, steps, jumps, target, x)[0]
+
+
+#: The fractions of the solver's step x0 → x that the acceptance step tries, the full step first.
+STEP_FRACTIONS = (1.0, 0.75, 0.5, 0.25, 0.0)
+
+
+def _accept(coef, g, steps, jumps, target: Target, x0, x):
+    """(the point kept on the segment x0 → x, its fraction α of the step).
+
+    J is a mean square, the judge's figures are maxima: the solver can lower J while the largest
+    tip error during the motion, or after it, grows (a smaller error nearly everywhere for a
+    larger peak). The point kept is the one of lowest J among the fractions in
+    :data:`STEP_FRACTIONS` whose largest error during the motion and during the settle are both
+    no larger than the start plan's (α = 0 always is, so the coupled plan is never worse than its
+    start on either maximum). Five simulations, vmapped: cheap beside the solver's Jacobians.
+    """
+    alphas = jnp.asarray(STEP_FRACTIONS, x.dtype)
+
+    def figures(a):
+        r, diff = _residuals(coef, g, steps, jumps, target, x0 + a * (x - x0))
+        e = jnp.linalg.norm(diff, axis=-1)
+        return (
+            jnp.sum(r * r),
+            jnp.max(jnp.where(target.motion, e, 0.0)),
+            jnp.max(jnp.where(target.motion, 0.0, e)),
+        )
+
+    cost, e_motion, e_settle = jax.vmap(figures)(alphas)
+    ok = (e_motion <= e_motion[-1]) & (e_settle <= e_settle[-1])
+    i = jnp.argmin(jnp.where(ok & jnp.isfinite(cost), cost, jnp.inf))
+    return x0 + alphas[i] * (x - x0), alphas[i]
 
 
 def _invert_one(coef, g, target: Target, *, steps, jumps, options):
     x0 = target.theta[1:-1].ravel()
     residual = functools.partial(_residual, coef, g, steps, jumps, target)
     result = ls.run(residual, x0, options)
-    return _samples(target.theta, result.x), result
+    x, alpha = _accept(coef, g, steps, jumps, target, x0, result.x)
+    return _samples(target.theta, x), result, alpha
 
 
 #: One compiled program per (grid length, samples, options): the grid's values are traced.
@@ -110,17 +158,22 @@ def setup(scenario: Scenario, t, theta_start, targets, c1=None):
     start = _simulate(
         coef, _traced_grid(g), jnp.asarray(theta_start), steps=g.steps, jumps=opts.jumps
     )
-    start = jax.tree.map(np.asarray, start)
+    start = jax.tree.map(np.asarray, start)._replace(t=g.instants())  # float64 instants
     desired, _ = coupled.fine_desired(scenario, t, targets, start.t)
     err = np.linalg.norm(start.tip - desired, axis=1)
-    e_ref = max(float(np.sqrt(np.mean(err**2))), ERROR_FLOOR_M)
+    motion = coupled.in_motion(t, start.t)
+    phases = [motion, ~motion] if (~motion).any() else [motion]
+    weight = np.zeros(err.shape[0])
+    for phase in phases:
+        e_ref = max(float(np.sqrt(np.mean(err[phase] ** 2))), ERROR_FLOOR_M)
+        weight[phase] = 1.0 / (e_ref * math.sqrt(len(phases) * np.count_nonzero(phase)))
     dj_ref = max(float(np.sum(np.diff(theta_start, axis=0) ** 2)), DJ_FLOOR)
     target = Target(
         theta=jnp.asarray(theta_start),
         desired=jnp.asarray(desired),
-        weight=jnp.asarray(1.0 / math.sqrt(desired.shape[0])),
+        weight=jnp.asarray(weight),
         c1=jnp.asarray(scenario.c1 if c1 is None else c1, dtype=float),
-        e_ref=jnp.asarray(e_ref),
+        motion=jnp.asarray(motion),
         dj_ref=jnp.asarray(dj_ref),
     )
     return coef, g, target, start
@@ -136,7 +189,7 @@ def invert(scenario: Scenario, t, theta_start, targets) -> tuple[np.ndarray, Inv
     """
     coef, g, target, start = setup(scenario, t, theta_start, targets)
     options = scenario.planner.inversion
-    theta, result = _invert(
+    theta, result, alpha = _invert(
         coef,
         _traced_grid(g),
         target,
@@ -145,7 +198,7 @@ def invert(scenario: Scenario, t, theta_start, targets) -> tuple[np.ndarray, Inv
         options=options,
     )
     result = jax.tree.map(np.asarray, result)
-    motion = start.t <= float(np.asarray(t)[-1]) + 1e-9
+    motion = coupled.in_motion(np.asarray(t, dtype=float), start.t)
     start_err = np.linalg.norm(start.tip - np.asarray(target.desired), axis=1)
     stage = InversionStage(
         iterations=int(result.iterations),
@@ -158,6 +211,7 @@ def invert(scenario: Scenario, t, theta_start, targets) -> tuple[np.ndarray, Inv
         start_residual_vibration_m=float(np.max(np.abs(start.w_tip[~motion])))
         if (~motion).any()
         else None,
+        step_fraction=float(alpha),
     )
     return np.asarray(theta, dtype=float), stage
 
@@ -169,7 +223,7 @@ def _invert_batch(coef, g, targets: Target, *, steps, jumps, options):
     def one(target):
         return _invert_one(coef, g, target, steps=steps, jumps=jumps, options=options)
 
-    theta, result = jax.vmap(one)(targets)
+    theta, result, _ = jax.vmap(one)(targets)
     sim = jax.vmap(lambda th: dynamics.trajectory(coef, g, th, steps=steps, jumps=jumps))(theta)
     return theta, result, sim.w_tip
 
@@ -196,21 +250,27 @@ def invert_batch(scenario: Scenario, t, thetas, targets, c1s):
         jumps=scenario.dynamics.jumps,
         options=scenario.planner.inversion,
     )
-    per = g.n_motion // (np.asarray(t).shape[0] - 1)  # uniform samples: every per-th instant
-    w = np.asarray(w)[:, : g.n_motion + 1 : per]
+    w = np.asarray(w)[:, g.sample_indices()]
     exits = tuple(ls.EXIT_REASONS[int(c)] for c in np.asarray(result.exit_reason))
     return np.asarray(theta, dtype=float), w, exits
 
 
 def diagnose(stage: InversionStage) -> list[str]:
-    """One line when the inversion did not converge (its cost-tolerance test did not stop it)."""
-    if stage.exit == "cost_tolerance":
-        return []
-    return [
-        f"the coupled inversion stopped at '{stage.exit}' after {stage.iterations} step(s) "
-        f"(cost {stage.cost0:.3g} → {stage.cost:.3g}), not at its tolerance: the plan may not "
-        "be the coupled optimum"
-    ]
+    """One line when the inversion did not converge (its cost-tolerance test did not stop it),
+    one when the acceptance step kept none of it (the plan is the start plan)."""
+    lines = []
+    if stage.exit != "cost_tolerance":
+        lines.append(
+            f"the coupled inversion stopped at '{stage.exit}' after {stage.iterations} step(s) "
+            f"(cost {stage.cost0:.3g} → {stage.cost:.3g}), not at its tolerance: the plan may "
+            "not be the coupled optimum"
+        )
+    if stage.step_fraction == 0.0:
+        lines.append(
+            "the coupled inversion kept the rigid start plan: every step toward its "
+            "least-squares optimum raised the largest tip error during the motion or after it"
+        )
+    return lines
 
 
 __all__ = ["Target", "diagnose", "invert", "invert_batch", "setup"]

@@ -137,6 +137,9 @@ class InversionStage:
         or 1 changes the terms) and at the result; history: (max_iterations + 1,) J per step.
       start_max_error_m: the rigid start plan's coupled error over the motion, m;
         start_residual_vibration_m: its residual vibration, m (None without a settle).
+      step_fraction: the fraction α of the solver's step kept by the acceptance step (1: all
+        of it; 0: the start plan, when every fraction raised its largest error during the
+        motion or after it; see :func:`flexgps.planning.inversion._accept`).
       time_s: wall time of the inversion (compile included on a first call), s.
     """
 
@@ -148,4 +151,5 @@ class InversionStage:
     history: np.ndarray
     start_max_error_m: float
     start_residual_vibration_m: float | None
+    step_fraction: float = 1.0
     time_s: float = 0.0
