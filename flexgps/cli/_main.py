@@ -50,6 +50,25 @@ def _c1_list(text: str):
         raise argparse.ArgumentTypeError(str(err)) from None
 
 
+def _grid_arg(text: str):
+    from flexgps.planning._grid import parse_arg
+
+    try:
+        return parse_arg(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value <= 86400:
+        raise argparse.ArgumentTypeError(f"must be seconds in (0, 86400], got {text!r}")
+    return value
+
+
 class _UsageError(Exception):
     """An argparse error, reported as the CLI's one line (exit status 2) instead of usage."""
 
@@ -123,7 +142,17 @@ def build_parser(*, one_line: bool = False) -> argparse.ArgumentParser:
         default=None,
         help="START:STOP:COUNT (e.g. 0:1:11) or a comma list (default 0:1:11)",
     )
-    p.add_argument("--seeds", default="4", help="number of seeds N (0..N-1) or a comma list")
+    p.add_argument(
+        "--seeds", default=None, help="number of seeds N (0..N-1) or a comma list (default 4)"
+    )
+    p.add_argument(
+        "--grid",
+        type=_grid_arg,
+        action="append",
+        metavar="FIELD=VALUES",
+        help="also sweep a numeric scenario field, e.g. arm.EI=2:3:3 or path.duration=5,10 "
+        "(repeatable; a TOML [sweep] table may hold c1, seeds and grid)",
+    )
     p.add_argument("--chunk", type=CHUNK_ARG, default=None, help="members per compiled call")
     p.add_argument("--out", default="results/sweep", help="output directory")
     p.add_argument("--resume", action="store_true", help="complete only the missing members")
@@ -135,11 +164,34 @@ def build_parser(*, one_line: bool = False) -> argparse.ArgumentParser:
         help="split the CPU into N JAX devices and shard members across them "
         "(default: the number of usable cores; 1 disables)",
     )
+    add_distributed_options(p)
     p.set_defaults(func=cmd_sweep)
 
     add_compare_parser(sub, common, SEED_ARG)
     add_animate_parser(sub, common, SEED_ARG)
     return parser
+
+
+def add_distributed_options(p) -> None:
+    """``--distributed`` and the ``jax.distributed.initialize`` arguments of ``flexgps sweep``."""
+    g = p.add_argument_group(
+        "distributed (jax.distributed; the coordinator is unauthenticated: trusted networks only)"
+    )
+    g.add_argument(
+        "--distributed",
+        action="store_true",
+        help="run over several processes/hosts; without the three options below, detect the "
+        "cluster (Slurm, Open MPI)",
+    )
+    g.add_argument("--coordinator", metavar="HOST:PORT", help="process 0's address and port")
+    g.add_argument("--num-processes", type=checks.integer_arg(1, 65536), help="processes N")
+    g.add_argument("--process-id", type=checks.integer_arg(0, 65535), help="this process, 0..N-1")
+    g.add_argument(
+        "--timeout",
+        type=_positive_seconds,
+        default=60.0,
+        help="seconds to wait for the coordinator and the other processes (default 60)",
+    )
 
 
 def _usable_cores() -> int:

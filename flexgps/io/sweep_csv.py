@@ -1,6 +1,8 @@
 """``sweep.csv``: one row per sweep member, appended as chunks finish, validated on read.
 
-A row is trusted only if it is whole: ended by a newline, the 12 columns of :data:`COLUMNS`,
+A sweep over a scenario grid adds one column per grid field after :data:`COLUMNS` (its dotted
+name, e.g. ``arm.EI``; :func:`columns`). A row is trusted only if it is whole: ended by a
+newline, the 12 columns of :data:`COLUMNS` (and finite grid values),
 numbers that parse and are finite (and ≥ 0 where they are errors or displacements), a seed in
 [0, 2**32), a known branch name, a member of the sweep's grid, and the first row of its member.
 :func:`load` sorts the rows into trusted and damaged ones; :func:`rewrite` keeps the trusted
@@ -46,9 +48,16 @@ STATISTICS = COLUMNS[3:10]
 BRANCHES = (*BRANCH_NAMES, "mixed")
 
 
+def columns(grid_fields=()) -> tuple[str, ...]:
+    """The columns of a sweep over ``grid_fields``: :data:`COLUMNS`, then one per field."""
+    return (*COLUMNS, *grid_fields)
+
+
 def rows(result) -> Iterator[tuple]:
-    """The rows of a :class:`flexgps.SweepResult`, in :data:`COLUMNS` order."""
+    """The rows of a :class:`flexgps.SweepResult`, in :func:`columns` order."""
+    values = result.grid_values
     for i in range(result.c1.shape[0]):
+        extra = () if values is None else tuple(float(v) for v in values[i])
         yield (
             float(result.c1[i]),
             1.0 - float(result.c1[i]),
@@ -62,6 +71,7 @@ def rows(result) -> Iterator[tuple]:
             float(result.total_joint_displacement[i]),
             result.branch[i],
             int(result.branch_flips[i]),
+            *extra,
         )
 
 
@@ -82,9 +92,9 @@ class Row(NamedTuple):
     values: tuple
 
     @property
-    def member(self) -> tuple[float, int]:
-        """``(c1, seed)``, c1 to 12 digits (as ``flexgps.planning._sweep.c1_key``)."""
-        return c1_key(self.values[0]), self.values[2]
+    def member(self) -> tuple:
+        """``(c1, seed, *grid values)``, floats to 12 digits (as ``_sweep.member_key``)."""
+        return (c1_key(self.values[0]), self.values[2], *(c1_key(v) for v in self.values[12:]))
 
 
 class Table(NamedTuple):
@@ -94,7 +104,7 @@ class Table(NamedTuple):
     damaged: list[tuple[int, str]]  # (line number, why)
     needs_repair: bool  # damaged lines, or no header, or no final newline
 
-    def members(self) -> set[tuple[float, int]]:
+    def members(self) -> set[tuple]:
         return {r.member for r in self.rows}
 
 
@@ -119,10 +129,11 @@ def _integer(name: str, text: str, high: int) -> int:
     return value
 
 
-def parse_row(fields: list[str]) -> tuple:
-    """The typed values of one row (:data:`COLUMNS` order); ValueError naming the bad field."""
-    if len(fields) != len(COLUMNS):
-        raise ValueError(f"{len(fields)} fields, expected {len(COLUMNS)}")
+def parse_row(fields: list[str], names: tuple[str, ...] = COLUMNS) -> tuple:
+    """The typed values of one row (``names`` order, :func:`columns`); ValueError naming the bad
+    field."""
+    if len(fields) != len(names):
+        raise ValueError(f"{len(fields)} fields, expected {len(names)}")
     c1 = _number("c1", fields[0], low=0.0)
     c2 = _number("c2", fields[1])
     if c1 > 1.0 or abs(c1 + c2 - 1.0) > 1e-9:
@@ -132,33 +143,40 @@ def parse_row(fields: list[str]) -> tuple:
     if fields[10] not in BRANCHES:
         raise ValueError(f"branch = {fields[10]!r} is not one of {', '.join(BRANCHES)}")
     flips = _integer("branch_flips", fields[11], 2**31)
-    return (c1, c2, seed, *stats, fields[10], flips)
+    extra = tuple(_number(n, t) for n, t in zip(names[12:], fields[12:], strict=True))
+    return (c1, c2, seed, *stats, fields[10], flips, *extra)
 
 
-def load(csv_path: str | os.PathLike, accept: Callable[[float, int], bool] | None = None) -> Table:
+def load(
+    csv_path: str | os.PathLike,
+    accept: Callable[..., bool] | None = None,
+    names: tuple[str, ...] = COLUMNS,
+) -> Table:
     """Read ``sweep.csv`` and sort its lines into trusted rows and damaged ones.
 
     Args:
       csv_path: the file (a missing or empty file has no rows).
-      accept: ``accept(c1, seed)`` says whether a member belongs to the sweep's grid.
+      accept: ``accept(c1, seed, *grid values)`` says whether a member belongs to the sweep.
+      names: the expected columns (:func:`columns` of the sweep's grid fields).
 
     Raises:
-      ValueError: the first line is not :data:`HEADER` (not a flexgps sweep.csv: nothing is
-        repaired in a file that may be someone else's).
+      ValueError: the first line is not the header of ``names`` (not a flexgps sweep.csv of
+        this sweep: nothing is repaired in a file that may be someone else's).
     """
     csv_path = Path(csv_path)
+    header = ",".join(names)
     data = csv_path.read_bytes() if csv_path.exists() else b""
     if not data:
         return Table([], [], csv_path.exists())
     lines = data.split(b"\n")
     tail = lines.pop()  # the text after the last newline (b"" if the file ends with one)
-    if not lines and tail.rstrip(b"\r") == HEADER.encode():
+    if not lines and tail.rstrip(b"\r") == header.encode():
         return Table([], [], True)  # the header without its newline
-    if not lines or lines[0].rstrip(b"\r") != HEADER.encode():
+    if not lines or lines[0].rstrip(b"\r") != header.encode():
         first = data.split(b"\n", 1)[0][:80].decode("utf-8", "replace")
         raise ValueError(
             f"{csv_path} is not a flexgps sweep.csv (its first line is {first!r}, "
-            f"expected {HEADER!r}); remove it or choose another --out"
+            f"expected {header!r}); remove it or choose another --out"
         )
     good: list[Row] = []
     damaged: list[tuple[int, str]] = []
@@ -166,10 +184,13 @@ def load(csv_path: str | os.PathLike, accept: Callable[[float, int], bool] | Non
     for number, raw in enumerate(lines[1:], start=2):
         try:
             text = raw.decode("utf-8").rstrip("\r")
-            values = parse_row(next(csv.reader([text]), []))
-            member = (c1_key(values[0]), values[2])
+            values = parse_row(next(csv.reader([text]), []), names)
+            member = Row(number, text, values).member
             if accept is not None and not accept(*member):
-                raise ValueError(f"C1 {values[0]:.12g}, seed {values[2]} is not in the grid")
+                where = "".join(
+                    f", {n} {v:.12g}" for n, v in zip(names[12:], member[2:], strict=True)
+                )
+                raise ValueError(f"C1 {values[0]:.12g}, seed {values[2]}{where} is not in the grid")
             if member in seen:
                 raise ValueError(f"it repeats the member of line {seen[member]}")
         except UnicodeDecodeError:
@@ -200,11 +221,12 @@ def damage_note(csv_path: str | os.PathLike, table: Table) -> str | None:
     )
 
 
-def rewrite(csv_path: str | os.PathLike, table: Table) -> None:
-    """Replace ``csv_path`` by its header and the trusted rows of ``table``, atomically."""
+def rewrite(csv_path: str | os.PathLike, table: Table, names: tuple[str, ...] = COLUMNS) -> None:
+    """Replace ``csv_path`` by the header of ``names`` and the trusted rows of ``table``,
+    atomically."""
     text = "".join(f"{r.text}\n" for r in table.rows)
     with atomic_open(csv_path, "w", encoding="utf-8", newline="") as fh:
-        fh.write(f"{HEADER}\n{text}")
+        fh.write(f"{','.join(names)}\n{text}")
 
 
 def _ends_with_newline(path: Path) -> bool:
@@ -224,8 +246,9 @@ def append(csv_path: str | os.PathLike, result) -> None:
     against other writers.
     """
     csv_path = Path(csv_path)
+    names = columns(result.grid_fields)
     if not csv_path.exists() or not _ends_with_newline(csv_path):
-        rewrite(csv_path, load(csv_path))
+        rewrite(csv_path, load(csv_path, names=names), names)
     text = rows_text(result)
     if not text:
         return
@@ -240,11 +263,13 @@ def read_done(csv_path: str | os.PathLike) -> set[tuple[float, int]]:
     return load(csv_path).members()
 
 
-def read_rows(csv_path: str | os.PathLike) -> dict[str, np.ndarray]:
+def read_rows(
+    csv_path: str | os.PathLike, names: tuple[str, ...] = COLUMNS
+) -> dict[str, np.ndarray]:
     """The trusted rows of sweep.csv as columns (branch as strings, the rest as floats)."""
-    table = load(csv_path)
+    table = load(csv_path, names=names)
     out: dict[str, np.ndarray] = {}
-    for i, col in enumerate(COLUMNS):
+    for i, col in enumerate(names):
         values = [r.values[i] for r in table.rows]
         out[col] = np.asarray(values, dtype=str if col == "branch" else float)
     return out
@@ -257,6 +282,7 @@ __all__ = [
     "Row",
     "Table",
     "append",
+    "columns",
     "damage_note",
     "load",
     "parse_row",

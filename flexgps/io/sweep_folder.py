@@ -8,7 +8,10 @@ its planner and GA options, the float precision) and nothing that does not (timi
 the description, the scenario's own C1, which the grid replaces).
 
 A resume must match the hash. The grid may grow: members of a new grid are added (the manifest
-lists every grid the folder has run), rows of earlier grids are kept.
+lists every grid the folder has run), rows of earlier grids are kept. A sweep over a scenario grid
+(``arm.EI``, …) records the grid's fields in its identity (their values leave it, as C1's does)
+and each grid's values under ``"params"``; a sweep without one has exactly the manifest, hash and
+columns it had before grids existed, so older folders resume unchanged.
 """
 
 from __future__ import annotations
@@ -25,19 +28,31 @@ import numpy as np
 
 from flexgps.io.files import to_jsonable, write_json
 from flexgps.io.results import environment
-from flexgps.io.sweep_csv import COLUMNS
+from flexgps.io.sweep_csv import columns
 from flexgps.planning._sweep import c1_key
 
 MANIFEST = "manifest.json"
 FORMAT = "flexgps-sweep/1"
 
 
-def identity(scenario) -> dict[str, Any]:
-    """The canonical description of what a sweep's rows depend on (JSON types only)."""
+def identity(scenario, grid_fields=()) -> dict[str, Any]:
+    """The canonical description of what a sweep's rows depend on (JSON types only).
+
+    ``grid_fields`` (dotted scenario fields swept over) are listed, and their values dropped.
+    """
     doc = to_jsonable(scenario)
     doc.pop("description", None)
     doc.pop("c1", None)
-    return {"scenario": doc, "x64": bool(jax.config.jax_enable_x64)}
+    for field in grid_fields:
+        *parents, leaf = field.split(".")
+        node = doc
+        for name in parents:
+            node = node[name]
+        node.pop(leaf, None)
+    ident = {"scenario": doc, "x64": bool(jax.config.jax_enable_x64)}
+    if grid_fields:
+        ident["grid_fields"] = list(grid_fields)
+    return ident
 
 
 def sweep_hash(ident: dict[str, Any]) -> str:
@@ -46,20 +61,32 @@ def sweep_hash(ident: dict[str, Any]) -> str:
     return hashlib.sha256(text.encode("ascii")).hexdigest()
 
 
-def grid(c1, seeds) -> dict[str, list]:
-    return {"c1": [float(v) for v in np.asarray(c1)], "seeds": [int(s) for s in seeds]}
+def grid(c1, seeds, params=None) -> dict[str, Any]:
+    """One grid of the manifest: C1 values, seeds and (a scenario grid) ``{field: values}``."""
+    out: dict[str, Any] = {
+        "c1": [float(v) for v in np.asarray(c1)],
+        "seeds": [int(s) for s in seeds],
+    }
+    if params:
+        out["params"] = {k: [float(v) for v in np.asarray(vs)] for k, vs in params.items()}
+    return out
 
 
-def new_manifest(scenario, c1, seeds) -> dict[str, Any]:
-    """The manifest of a sweep of ``scenario`` over the grid ``c1 × seeds``."""
-    ident = identity(scenario)
+def grid_fields(manifest: dict) -> tuple[str, ...]:
+    """The scenario fields a folder's sweep runs over (``()`` without a scenario grid)."""
+    return tuple(manifest.get("identity", {}).get("grid_fields", ()))
+
+
+def new_manifest(scenario, c1, seeds, params=None) -> dict[str, Any]:
+    """The manifest of a sweep of ``scenario`` over ``c1 × seeds`` (× the ``params`` grid)."""
+    ident = identity(scenario, tuple(params or ()))
     return {
         "format": FORMAT,
         "scenario": scenario.name,
         "hash": sweep_hash(ident),
         "identity": ident,
-        "grids": [grid(c1, seeds)],
-        "columns": list(COLUMNS),
+        "grids": [grid(c1, seeds, params)],
+        "columns": list(columns(tuple(params or ()))),
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "environment": environment(),
     }
@@ -74,7 +101,7 @@ def read_manifest(folder: str | os.PathLike) -> dict[str, Any] | None:
         doc = json.loads(path.read_text(encoding="utf-8"))
         if doc.get("format") != FORMAT or not isinstance(doc.get("hash"), str):
             raise ValueError(f"format {doc.get('format')!r}, expected {FORMAT!r}")
-        doc["grids"] = [grid(g["c1"], g["seeds"]) for g in doc["grids"]]
+        doc["grids"] = [grid(g["c1"], g["seeds"], g.get("params")) for g in doc["grids"]]
     except (ValueError, KeyError, TypeError, AttributeError) as err:
         raise ValueError(
             f"{path} is not a flexgps sweep manifest ({str(err).splitlines()[0]}); "
@@ -104,9 +131,10 @@ def differences(old: dict, new: dict, limit: int = 3) -> str:
     return "; ".join(shown) + more
 
 
-def check_same(folder: str | os.PathLike, manifest: dict, scenario) -> None:
-    """ValueError (one line, naming what differs) unless ``manifest`` is a sweep of ``scenario``."""
-    ident = identity(scenario)
+def check_same(folder: str | os.PathLike, manifest: dict, scenario, params=None) -> None:
+    """ValueError (one line, naming what differs) unless ``manifest`` is a sweep of ``scenario``
+    (over the scenario grid ``params``, ``{field: values}``)."""
+    ident = identity(scenario, tuple(params or ()))
     if manifest["hash"] == sweep_hash(ident):
         return
     diff = differences(manifest.get("identity", {}), ident) or "hash only"
@@ -116,27 +144,44 @@ def check_same(folder: str | os.PathLike, manifest: dict, scenario) -> None:
     )
 
 
-def covers(manifest: dict, c1, seeds) -> bool:
-    """Whether one of the manifest's grids holds every member of ``c1 × seeds``."""
-    keys, seeds = {c1_key(v) for v in c1}, {int(s) for s in seeds}
+def _axes(g: dict, fields) -> list[set]:
+    """A grid's axes as sets of keys: C1, seeds, then each scenario field's values."""
+    params = g.get("params", {})
+    return [
+        {c1_key(v) for v in g["c1"]},
+        set(g["seeds"]),
+        *({c1_key(v) for v in params.get(f, ())} for f in fields),
+    ]
+
+
+def covers(manifest: dict, c1, seeds, params=None) -> bool:
+    """Whether one of the manifest's grids holds every member of ``c1 × seeds`` (× ``params``)."""
+    fields = grid_fields(manifest)
+    want = _axes(grid(c1, seeds, params), fields)
     return any(
-        keys <= {c1_key(v) for v in g["c1"]} and seeds <= set(g["seeds"]) for g in manifest["grids"]
+        all(w <= a for w, a in zip(want, _axes(g, fields), strict=True)) for g in manifest["grids"]
     )
 
 
 def accepts(manifest: dict):
-    """``accept(c1, seed)``: whether a member belongs to one of the manifest's grids."""
-    grids = [({c1_key(v) for v in g["c1"]}, set(g["seeds"])) for g in manifest["grids"]]
+    """``accept(c1, seed, *values)``: whether a member belongs to one of the manifest's grids."""
+    fields = grid_fields(manifest)
+    grids = [_axes(g, fields) for g in manifest["grids"]]
 
-    def accept(c1: float, seed: int) -> bool:
-        key = c1_key(c1)
-        return any(key in c and seed in s for c, s in grids)
+    def accept(c1: float, seed: int, *values: float) -> bool:
+        key = (c1_key(c1), seed, *(c1_key(v) for v in values))
+        return len(key) == 2 + len(fields) and any(
+            all(k in axis for k, axis in zip(key, axes, strict=True)) for axes in grids
+        )
 
     return accept
 
 
-def open_sweep(folder: str | os.PathLike, scenario, c1, seeds, *, resume: bool) -> dict:
-    """The folder's manifest for a sweep of ``scenario`` over ``c1 × seeds``, written if new.
+def open_sweep(
+    folder: str | os.PathLike, scenario, c1, seeds, *, resume: bool, params=None
+) -> dict:
+    """The folder's manifest for a sweep of ``scenario`` over ``c1 × seeds`` (× the scenario
+    grid ``params``, ``{field: values}``), written if new.
 
     Refuses (ValueError, one line) a folder that holds a sweep without ``resume``, a sweep.csv
     without a manifest, or a manifest of another sweep. A resume with a grid the folder has not
@@ -154,12 +199,12 @@ def open_sweep(folder: str | os.PathLike, scenario, c1, seeds, *, resume: bool) 
                 f"{csv_path} has no {MANIFEST} (written by an older flexgps or another program), "
                 "so it cannot be checked against this sweep; choose another --out"
             )
-        manifest = new_manifest(scenario, c1, seeds)
+        manifest = new_manifest(scenario, c1, seeds, params)
         write_json(folder / MANIFEST, manifest)
         return manifest
-    check_same(folder, manifest, scenario)
-    if not covers(manifest, c1, seeds):
-        manifest["grids"].append(grid(c1, seeds))
+    check_same(folder, manifest, scenario, params)
+    if not covers(manifest, c1, seeds, params):
+        manifest["grids"].append(grid(c1, seeds, params))
         write_json(folder / MANIFEST, manifest)
     return manifest
 
@@ -184,6 +229,7 @@ __all__ = [
     "covers",
     "differences",
     "grid",
+    "grid_fields",
     "identity",
     "new_manifest",
     "open_sweep",

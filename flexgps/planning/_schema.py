@@ -153,6 +153,15 @@ def schema() -> dict[str, dict[str, Key]]:
         "planner": _keys_of(PlannerOptions, exclude=("ga", "pattern_search", "inversion")),
         "inversion": _keys_of(least_squares.LMOptions),
         "dynamics": _keys_of(DynamicsOptions),
+        "sweep": {  # read by `flexgps sweep` only (flexgps.planning.toml.sweep_table)
+            "c1": _manual("c1", "C1 values: a list, or 'START:STOP:COUNT' (default 0:1:11)"),
+            "seeds": _manual("seeds", "a count N (seeds 0..N-1) or a list of seeds (default 4)"),
+            "grid": _manual(
+                "grid",
+                "table of numeric scenario fields to sweep: 'arm.EI' = [2.0, 2.5] or "
+                "'START:STOP:COUNT'",
+            ),
+        },
     }
 
 

@@ -1,176 +1,43 @@
-"""Batch sweeps over the weight C1 and PRNG seeds: one compiled, vmapped call per chunk.
+"""Batch sweeps over the weight C1, PRNG seeds and a scenario grid: one vmapped call per chunk.
 
-Every (C1, seed) member runs the same compiled planner (:func:`flexgps.planning.plan_arrays`)
-under ``jax.vmap``; members run in chunks of bounded memory (the last chunk is padded so that
-every chunk reuses one executable), sharded across JAX devices along the member axis.
+Every (C1, seed) member of a scenario variant runs the same compiled planner
+(:func:`flexgps.planning.plan_arrays`) under ``jax.vmap``; members run in chunks of bounded memory
+(the last chunk is padded so that every chunk reuses one executable), sharded across this process's
+JAX devices along the member axis. A grid over numeric scenario fields (:mod:`._grid`) is an outer
+loop over variants (variants of equal shapes share the executable).
 """
 
 from __future__ import annotations
 
-import collections
 import functools
 import itertools
 import reprlib
 import time
 import warnings
+from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from flexgps.planning import evaluate, inversion
+from flexgps.planning import _grid, evaluate, inversion
 from flexgps.planning._compile import compile_cached
 from flexgps.planning._core import plan_arrays
-from flexgps.planning._plan import check_seed
+from flexgps.planning._members import (  # noqa: F401  (re-exported: the sweep's public helpers)
+    SWEEP_MEMORY_BYTES,
+    c1_key,
+    check_c1,
+    check_members,
+    distinct,
+    max_members,
+    member_bytes,
+    parse_c1,
+    parse_seeds,
+)
 from flexgps.planning.problem import Prepared, Problem, prepare, problem_arrays
 from flexgps.planning.scenarios import Scenario, apply_overrides
 from flexgps.planning.toml import load_scenario
-
-#: Host memory a sweep may keep for its members, bytes (see :func:`check_members`).
-SWEEP_MEMORY_BYTES = 16 * 2**30
-
-
-def member_bytes(points: int) -> int:
-    """Host bytes a sweep keeps per member of ``points`` path points: ``16·n + 2048``.
-
-    θ (n × 2 float64 = 16·n bytes) and ten statistics stay in the :class:`SweepResult` until the
-    end; the member grid, the resume set and the parsed sweep.csv row add about 2 kB of Python
-    objects. (A member's GA histories, 2·n·G values, live only while its chunk runs; ``chunk``
-    bounds them.)
-    """
-    return 16 * int(points) + 2048
-
-
-def max_members(points: int) -> int:
-    """The most members a sweep accepts: ``SWEEP_MEMORY_BYTES // member_bytes(points)``."""
-    return SWEEP_MEMORY_BYTES // member_bytes(points)
-
-
-def check_members(n_c1: int, n_seeds: int, points: int) -> int:
-    """``n_c1 × n_seeds`` members if they fit :func:`max_members`, else one-line ValueError."""
-    total, limit = int(n_c1) * int(n_seeds), max_members(points)
-    if total > limit:
-        raise ValueError(
-            f"a sweep of {n_c1} C1 × {n_seeds} seeds = {total:.3g} members is too large: at most "
-            f"{limit} members of {points} points fit the {SWEEP_MEMORY_BYTES / 2**30:g} GiB a "
-            "sweep may hold (16·n + 2048 bytes a member); split it into several sweeps"
-        )
-    return total
-
-
-def _check_count(name: str, count: int) -> None:
-    """A count that no sweep could hold is refused before anything of its size is allocated."""
-    if count > max_members(1):
-        raise ValueError(
-            f"{name} count {count} exceeds the {max_members(1)} members any sweep may hold "
-            f"({SWEEP_MEMORY_BYTES / 2**30:g} GiB at 16·n + 2048 bytes a member)"
-        )
-
-
-def parse_c1(text: str) -> np.ndarray:
-    """``"START:STOP:COUNT"`` (inclusive linspace) or a comma list of C1 values in [0, 1]."""
-    text = str(text).strip()
-    try:
-        if ":" in text:
-            parts = text.split(":")
-            if len(parts) != 3:
-                raise ValueError
-            start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
-            if count < 1:
-                raise ValueError
-        else:
-            values = np.array([float(v) for v in text.split(",") if v.strip()])
-    except ValueError:
-        raise ValueError(
-            f"--c1 must be START:STOP:COUNT (e.g. 0:1:11) or a comma list, got {text!r}"
-        ) from None
-    if ":" in text:
-        _check_count("--c1", count)
-        values = np.linspace(start, stop, count)
-    return check_c1(values)
-
-
-def check_c1(values) -> np.ndarray:
-    values = np.atleast_1d(np.asarray(values, dtype=float))
-    if values.ndim != 1 or values.size == 0:
-        raise ValueError(f"c1 must be a non-empty 1-D list of weights, got shape {values.shape}")
-    bad = np.flatnonzero(~((values >= 0.0) & (values <= 1.0)))
-    if bad.size:
-        raise ValueError(f"C1 values must lie in [0, 1]; c1[{bad[0]}] = {values[bad[0]]!r}")
-    return values
-
-
-def parse_seeds(seeds) -> np.ndarray:
-    """An int N (seeds 0..N−1), a comma list / sequence of ints in [0, 2**32) (as ``plan``)."""
-    if isinstance(seeds, str):
-        text = seeds.strip()
-        try:
-            seeds = int(text) if "," not in text else [int(s) for s in text.split(",") if s.strip()]
-        except ValueError:
-            raise ValueError(
-                f"seeds must be a count N or a comma list of ints, got {text!r}"
-            ) from None
-    if isinstance(seeds, (int, np.integer)) and not isinstance(seeds, bool):
-        if not 1 <= seeds <= 2**32:
-            raise ValueError(f"seeds must be a count in [1, 2**32] (seeds 0..N-1), got {seeds}")
-        _check_count("seeds", int(seeds))
-        return np.arange(int(seeds))
-    arr = np.atleast_1d(np.asarray(seeds))
-    if arr.ndim != 1 or arr.size == 0 or arr.dtype.kind not in "iuO":
-        raise ValueError(
-            f"seeds must be a count N or a non-empty list of integers, got {reprlib.repr(seeds)}"
-        )
-    if arr.dtype.kind == "O":  # ints beyond int64/uint64, or mixed types
-        bad = [i for i, s in enumerate(arr.tolist()) if not _is_seed(s)]
-    else:
-        bad = np.flatnonzero((arr < 0) | (arr >= 2**32)).tolist()
-    if bad:
-        value = arr[bad[0]]
-        value = int(value) if isinstance(value, np.integer) else value
-        try:
-            check_seed(value)
-        except ValueError as err:
-            raise ValueError(f"{err} (seeds[{bad[0]}])") from None
-    return arr.astype(np.int64)
-
-
-def _is_seed(value) -> bool:
-    try:
-        check_seed(value)
-    except ValueError:
-        return False
-    return True
-
-
-def c1_key(c1) -> float:
-    """A C1 value as sweep.csv writes it (12 significant digits): equal keys are one member."""
-    return float(f"{float(c1):.12g}")
-
-
-def distinct(c1: np.ndarray, seeds: np.ndarray) -> tuple[np.ndarray, np.ndarray, str | None]:
-    """The grid without repeated C1 values (equal :func:`c1_key`) or seeds, first kept.
-
-    Returns ``(c1, seeds, note)``: ``note`` is a one-line message naming the repeats, or None.
-    """
-    keys = [c1_key(v) for v in c1]
-    _, first_c1 = np.unique(keys, return_index=True)
-    _, first_seed = np.unique(seeds, return_index=True)
-    if first_c1.size == len(c1) and first_seed.size == len(seeds):
-        return c1, seeds, None
-    c1_d, seeds_d = c1[np.sort(first_c1)], seeds[np.sort(first_seed)]
-    repeats = []
-    for name, values, uniq in (("C1", keys, c1_d), ("seed", list(seeds), seeds_d)):
-        if len(values) != len(uniq):
-            counts = collections.Counter(values)
-            twice = [v for v in dict.fromkeys(values) if counts[v] > 1]
-            shown = ", ".join(f"{v:.12g}" for v in twice[:5]) + (" …" if len(twice) > 5 else "")
-            repeats.append(f"{name} {shown}")
-    note = (
-        f"duplicated members collapsed ({' and '.join(repeats)} listed more than once): "
-        f"{len(c1_d) * len(seeds_d)} distinct members of {len(c1) * len(seeds)} listed"
-    )
-    return c1_d, seeds_d, note
 
 
 class SweepResult(NamedTuple):
@@ -192,6 +59,8 @@ class SweepResult(NamedTuple):
     compile_time_s: float
     run_time_s: float
     chunks: int
+    grid_fields: tuple[str, ...] = ()  # the scenario fields of a grid sweep (:mod:`._grid`)
+    grid_values: np.ndarray | None = None  # (M, len(grid_fields)) their values per member
 
 
 @functools.partial(jax.jit, static_argnames=("options",))
@@ -202,16 +71,31 @@ def _batched(keys, problem: Problem, options):
 
 
 def _device_sharding(size: int):
-    devices = jax.devices()
+    """Shard the member axis over this process's devices (``jax.local_devices()``: under
+    ``jax.distributed`` each process plans its own share of members, :mod:`._distributed`)."""
+    devices = jax.local_devices()
     if len(devices) < 2 or size % len(devices):
         return None
     mesh = jax.sharding.Mesh(np.array(devices), ("members",))
     return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec("members"))
 
 
-def members(c1: np.ndarray, seeds: np.ndarray) -> list[tuple[float, int]]:
-    """The (C1, seed) members of a grid, C1-major (the order of a sweep's rows)."""
-    return [(float(a), int(s)) for a, s in itertools.product(c1, seeds)]
+def members(c1: np.ndarray, seeds: np.ndarray, grid: Mapping | None = None) -> list[tuple]:
+    """The members of a grid in a sweep's row order: variant-major, then C1, then seed.
+
+    Each is ``(c1, seed)``, or ``(c1, seed, *values)`` with a scenario ``grid``
+    (``{field: values}``, first field slowest).
+    """
+    pairs = [(float(a), int(s)) for a, s in itertools.product(c1, seeds)]
+    if not grid:
+        return pairs
+    combos = itertools.product(*(np.asarray(v, float) for v in grid.values()))
+    return [(*p, *map(float, v)) for v in combos for p in pairs]
+
+
+def member_key(member) -> tuple:
+    """A member as sweep.csv identifies it: C1 and grid values to 12 digits, the seed as int."""
+    return (c1_key(member[0]), int(member[1]), *(c1_key(v) for v in member[2:]))
 
 
 def _coupled_part(prep: Prepared, c1s, seeds, trace) -> dict[str, Any]:
@@ -273,12 +157,13 @@ def sweep(
     seeds=4,
     chunk: int | None = None,
     *,
-    skip: set[tuple[float, int]] | None = None,
+    grid: Mapping[str, Any] | None = None,
+    skip: set[tuple] | None = None,
     on_chunk=None,
     shard: bool | None = None,
     **overrides,
 ) -> SweepResult:
-    """Plan every (C1, seed) member of a grid with one vmapped compiled call per chunk.
+    """Plan every (variant, C1, seed) member of a grid with one vmapped compiled call per chunk.
 
     Args:
       scenario: a :class:`Scenario`, built-in name or TOML path.
@@ -286,17 +171,22 @@ def sweep(
       seeds: count N (seeds 0..N−1) or a sequence of seeds in [0, 2**32). Repeated C1 values
         or seeds are collapsed (a ``UserWarning`` names them). At most :func:`max_members`
         members (ValueError beyond).
-      chunk: members per compiled call (default: all members, at most 64). Memory grows
-        linearly with it (each member holds its GA histories, n × G values).
-      skip: members ``(c1_key(c1), seed)`` to leave out (used by resume).
+      chunk: members per compiled call (default: all members of a variant, at most 64). Memory
+        grows linearly with it (each member holds its GA histories, n × G values).
+      grid: ``{field: values}`` over numeric scenario fields (dotted dataclass paths such as
+        ``"arm.EI"`` (N m²), ``"arm.payload_mass"`` (kg), ``"path.duration"`` (s)); values a
+        sequence or ``"START:STOP:COUNT"``. Each combination is a variant (:mod:`._grid`).
+      skip: member keys to leave out (:func:`member_key`: ``(c1_key(c1), seed, *values)``;
+        used by resume and by a distributed sweep for the other processes' members).
       on_chunk: callback ``on_chunk(partial: SweepResult, done: int, total: int)`` after each
-        chunk (the CLI appends the chunk's rows to sweep.csv there).
-      shard: split each chunk across ``jax.devices()`` along the member axis. None (default):
-        when more than one device exists. The chunk is rounded up to a multiple of the count.
+        chunk (the CLI writes the chunk's rows there).
+      shard: split each chunk across ``jax.local_devices()`` along the member axis. None
+        (default): when this process has more than one device. The chunk is rounded up to a
+        multiple of the count.
       **overrides: as for :func:`flexgps.plan`.
 
     Returns:
-      :class:`SweepResult` of the members that ran (grid order: C1-major, then seed).
+      :class:`SweepResult` of the members that ran (row order: variant-major, C1, then seed).
     """
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)
@@ -304,44 +194,63 @@ def sweep(
         scenario = apply_overrides(scenario, **overrides)
     c1 = check_c1(np.linspace(0.0, 1.0, 11) if c1 is None else c1)
     seeds = parse_seeds(seeds)
-    check_members(len(c1), len(seeds), scenario.path.points)
+    grid = _grid.check_grid(scenario, grid)
+    check_members(len(c1), len(seeds), scenario.path.points, variants=_grid.count(grid))
     c1, seeds, note = distinct(c1, seeds)
     if note:
         warnings.warn(note, UserWarning, stacklevel=2)
-    todo = members(c1, seeds)
-    if skip:
-        todo = [m for m in todo if (c1_key(m[0]), m[1]) not in skip]
-    if chunk is None:
-        chunk = min(len(todo), 64) if todo else 1
-    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+    if chunk is not None and (
+        isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1
+    ):
         raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
-    ndev = len(jax.devices())
-    if shard is None:
-        shard = ndev > 1
-    if shard and chunk % ndev:
-        chunk = int(np.ceil(chunk / ndev) * ndev)  # shardable chunk
+    ndev = len(jax.local_devices())
+    shard = ndev > 1 if shard is None else shard
+    timing = {"compile": 0.0, "run": 0.0, "chunks": 0}
+    parts: list[dict[str, Any]] = []
+    todo_all = [
+        (values, variant, [m for m in members(c1, seeds) if _keep((*m, *values), skip)])
+        for values, variant in _grid.variants(scenario, grid)
+    ]
+    total, done = sum(len(t) for *_, t in todo_all), 0
+    for values, variant, todo in todo_all:
+        if not todo:
+            continue
+        size = min(len(todo), 64) if chunk is None else int(chunk)
+        if shard and size % ndev:
+            size = int(np.ceil(size / ndev) * ndev)  # shardable chunk
+        for part in _run_variant(variant, values, todo, size, shard, timing):
+            parts.append(part)
+            done += part["c1"].shape[0]
+            if on_chunk is not None:
+                on_chunk(_result(scenario, [part], timing, grid), done, total)
+    return _result(scenario, parts, timing, grid)
+
+
+def _keep(member, skip) -> bool:
+    return not skip or member_key(member) not in skip
+
+
+def _run_variant(scenario, values, todo, chunk: int, shard: bool, timing: dict):
+    """Yield the summary of each chunk of ``todo`` (``(c1, seed)`` members of one variant)."""
     prep = prepare(scenario)
     base = problem_arrays(prep)
     options = scenario.planner
     sharding = _device_sharding(chunk) if shard else None
     compiled = None
-    compile_s = run_s = 0.0
-    parts: list[dict[str, Any]] = []
-    n_chunks = 0
     for start in range(0, len(todo), chunk):
         block = todo[start : start + chunk]
-        pad = chunk - len(block)
-        padded = block + [block[-1]] * pad
+        padded = block + [block[-1]] * (chunk - len(block))
         c1s = jnp.asarray([m[0] for m in padded], dtype=base.c1.dtype)
         keys = jax.vmap(jax.random.PRNGKey)(jnp.asarray([m[1] for m in padded], dtype=jnp.uint32))
         if sharding is not None:
             c1s, keys = jax.device_put(c1s, sharding), jax.device_put(keys, sharding)
         args = (keys, base._replace(c1=c1s))
         if compiled is None:  # one executable for every chunk (same padded shape)
-            compiled, compile_s = compile_cached(_batched, args, options)
+            compiled, seconds = compile_cached(_batched, args, options)
+            timing["compile"] += seconds
         t0 = time.perf_counter()
         trace = jax.block_until_ready(compiled(*args))
-        run_s += time.perf_counter() - t0
+        timing["run"] += time.perf_counter() - t0
         size = len(block)
         trace = jax.tree_util.tree_map(lambda a, size=size: np.asarray(a)[:size], trace)
         c1_block, seed_block = [m[0] for m in block], [m[1] for m in block]
@@ -349,31 +258,30 @@ def sweep(
             part = _coupled_part(prep, c1_block, seed_block, trace)
         else:
             part = _summarise(prep, c1_block, seed_block, trace)
-        parts.append(part)
-        n_chunks += 1
-        if on_chunk is not None:
-            on_chunk(
-                _result(scenario, [part], compile_s, run_s, n_chunks, prep.t.shape[0]),
-                start + len(block),
-                len(todo),
-            )
-    return _result(scenario, parts, compile_s, run_s, n_chunks, prep.t.shape[0])
+        part["grid_values"] = np.tile(np.asarray(values, float), (size, 1))
+        timing["chunks"] += 1
+        yield part
 
 
-def _empty_part(points: int) -> dict[str, Any]:
+def _empty_part(points: int, fields: int) -> dict[str, Any]:
     """The per-member fields of a sweep with no members (every member was skipped)."""
-    part: dict[str, Any] = {f: np.zeros((0,)) for f in SweepResult._fields[1:-3]}
+    floats = ("c1", "ga_error_sum", "ga_dj_sum", "ga_fitness_sum", "ga_max_error")
+    part: dict[str, Any] = {f: np.zeros((0,)) for f in floats}
     part.update(
         seed=np.zeros((0,), np.int64),
+        max_error=np.zeros((0,)),
+        mean_error=np.zeros((0,)),
+        total_joint_displacement=np.zeros((0,)),
         branch=(),
         branch_flips=np.zeros((0,), np.int64),
         theta=np.zeros((0, points, 2)),
+        grid_values=np.zeros((0, fields)),
     )
     return part
 
 
-def _result(scenario, parts, compile_s, run_s, n_chunks, points: int) -> SweepResult:
-    parts = parts or [_empty_part(points)]
+def _result(scenario, parts, timing: dict, grid: Mapping) -> SweepResult:
+    parts = parts or [_empty_part(scenario.path.points, len(grid))]
     merged = {}
     for key in parts[0]:
         if key == "branch":
@@ -381,7 +289,12 @@ def _result(scenario, parts, compile_s, run_s, n_chunks, points: int) -> SweepRe
         else:
             merged[key] = np.concatenate([p[key] for p in parts], axis=0)
     return SweepResult(
-        scenario=scenario, compile_time_s=compile_s, run_time_s=run_s, chunks=n_chunks, **merged
+        scenario=scenario,
+        compile_time_s=timing["compile"],
+        run_time_s=timing["run"],
+        chunks=timing["chunks"],
+        grid_fields=tuple(grid),
+        **merged,
     )
 
 
@@ -392,6 +305,7 @@ __all__ = [
     "check_members",
     "distinct",
     "max_members",
+    "member_key",
     "members",
     "parse_c1",
     "parse_seeds",

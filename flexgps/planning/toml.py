@@ -322,6 +322,27 @@ def scenario_from_dict(doc: Mapping, *, default_name: str = "scenario") -> Scena
     )
 
 
+def sweep_table(name_or_path: str | FilePath) -> dict:
+    """A scenario file's ``[sweep]`` table (``c1``, ``seeds``, ``grid``), ``{}`` for a built-in.
+
+    Values are returned as written (the sweep parses them); an unknown key is a ScenarioError.
+    """
+    if isinstance(name_or_path, str) and name_or_path in BUILTIN:
+        return {}
+    load_scenario(name_or_path)  # the file's own errors first, as for any scenario
+    with FilePath(name_or_path).open("rb") as fh:
+        table = tomllib.load(fh).get("sweep", {})
+    if not isinstance(table, Mapping):
+        raise ScenarioError(f"{name_or_path}: [sweep] must be a table")
+    unknown = sorted(set(table) - set(schema()["sweep"]))
+    if unknown or not isinstance(table.get("grid", {}), Mapping):
+        raise ScenarioError(
+            f"{name_or_path}: [sweep] {'key ' + repr(unknown[0]) if unknown else 'grid'} is not "
+            f"understood; expected {', '.join(schema()['sweep'])} (grid a table of fields)"
+        )
+    return dict(table)
+
+
 def load_scenario(name_or_path: str | FilePath) -> Scenario:
     """A built-in scenario by name, or a scenario from a TOML file (see :func:`schema`).
 
@@ -360,5 +381,6 @@ __all__ = [
     "load_scenario",
     "scenario_from_dict",
     "schema",
+    "sweep_table",
     "schema_lines",
 ]
