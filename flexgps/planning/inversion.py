@@ -145,10 +145,12 @@ def _traced_grid(g: dynamics.Grid) -> dynamics.Grid:
     )
 
 
-def setup(scenario: Scenario, t, theta_start, targets, c1=None):
+def setup(scenario: Scenario, t, theta_start, targets, c1=None, desired=None):
     """(coef, grid, Target, start simulation) for :func:`invert`, at Python level.
 
-    ``c1`` (a scalar or (M,) for a sweep) defaults to the scenario's.
+    ``c1`` (a scalar or (M,) for a sweep) defaults to the scenario's. ``desired`` (T, 2), m:
+    the fine-grid path of an earlier call on the same scenario and ``t`` (a sweep's members
+    share it; building it pushes thousands of points out of the obstacles).
     """
     opts, arm = scenario.dynamics, scenario.arm
     t = np.asarray(t, dtype=float)
@@ -159,7 +161,9 @@ def setup(scenario: Scenario, t, theta_start, targets, c1=None):
         coef, _traced_grid(g), jnp.asarray(theta_start), steps=g.steps, jumps=opts.jumps
     )
     start = jax.tree.map(np.asarray, start)._replace(t=g.instants())  # float64 instants
-    desired, _ = coupled.fine_desired(scenario, t, targets, start.t)
+    if desired is None:
+        desired, _ = coupled.fine_desired(scenario, t, targets, start.t)
+    desired = np.asarray(desired, dtype=float)
     err = np.linalg.norm(start.tip - desired, axis=1)
     motion = coupled.in_motion(t, start.t)
     phases = [motion, ~motion] if (~motion).any() else [motion]
@@ -239,8 +243,12 @@ def invert_batch(scenario: Scenario, t, thetas, targets, c1s):
       exit (M,) names)``.
     """
     thetas = np.asarray(thetas, dtype=float)
-    parts = [setup(scenario, t, th, targets, c1=c)[:3] for th, c in zip(thetas, c1s, strict=True)]
-    coef, g = parts[0][0], parts[0][1]
+    first = setup(scenario, t, thetas[0], targets, c1=c1s[0])[:3]
+    coef, g, desired = first[0], first[1], first[2].desired
+    parts = [first] + [
+        setup(scenario, t, th, targets, c1=c, desired=desired)[:3]
+        for th, c in zip(thetas[1:], c1s[1:], strict=True)
+    ]
     stacked = jax.tree.map(lambda *a: jnp.stack(a), *[p[2] for p in parts])
     theta, result, w = _invert_batch(
         coef,
