@@ -33,6 +33,8 @@ __version__ = "0.1.0"
 #: Public name -> the module that defines it.
 _EXPORTS = {
     "Arm": "flexgps.physics",
+    "Chain": "flexgps.physics",
+    "Link": "flexgps.physics",
     "Circle": "flexgps.geometry.obstacles",
     "ObstacleError": "flexgps.geometry.obstacles",
     "Polygon": "flexgps.geometry.obstacles",

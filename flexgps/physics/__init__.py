@@ -6,6 +6,10 @@ Knows nothing of optimisers or planning.
 
 from flexgps.physics import beam, deflection, dynamics, kinematics
 from flexgps.physics.arm import Arm
+from flexgps.physics.chain import Chain, Link
 from flexgps.physics.dynamics import Simulation, simulate
 
-__all__ = ["Arm", "Simulation", "beam", "deflection", "dynamics", "kinematics", "simulate"]
+__all__ = [
+    "Arm", "Chain", "Link", "Simulation", "beam", "deflection", "dynamics", "kinematics",
+    "simulate",
+]

@@ -10,6 +10,7 @@ import numpy as np
 
 from flexgps import _checks as checks
 from flexgps.physics.beam import MAX_MODES, ModalBasis, modal_basis
+from flexgps.physics.chain import Chain, Link, two_link_fields
 
 __all__ = ["Arm"]
 
@@ -225,8 +226,24 @@ class Arm:
     link1_mass: float | None = None
     hub_mass: float = 0.0
     hub_inertia: tuple[float, float] = (0.0, 0.0)
+    links: dataclasses.InitVar[tuple | None] = None
 
-    def __post_init__(self):
+    def __new__(cls, *args, links=None, **kwargs):
+        # Arm(links=…): the paper's (rigid, flexible) pair is this class; any other chain is a
+        # Chain (then __init__ is not called: the result is not an Arm).
+        if links is not None and two_link_fields(links) is None:
+            if args or kwargs:
+                given = sorted(kwargs) or ["a positional field"]
+                raise TypeError(
+                    f"Arm(links=…) of a {len(links)}-link chain takes no two-link fields, got "
+                    f"{given[0]}; give each link's fields in its flexgps.Link"
+                )
+            return Chain(tuple(links))
+        return super().__new__(cls)
+
+    def __post_init__(self, links=None):
+        if links is not None:
+            self._from_links(links)
         for name in _NUMERIC:
             object.__setattr__(self, name, _check_numeric(name, getattr(self, name)))
         _check_modes(self.modes)
@@ -234,6 +251,25 @@ class Arm:
         object.__setattr__(self, "damping", _check_damping(self.damping, self.modes))
         object.__setattr__(self, "link1_mass", _check_link1_mass(self.link1_mass))
         object.__setattr__(self, "hub_inertia", _check_hub_inertia(self.hub_inertia))
+
+    def _from_links(self, links) -> None:
+        fields = two_link_fields(links)
+        defaults = {f.name: f.default for f in dataclasses.fields(self)}
+        for name, value in fields.items():
+            if getattr(self, name) != defaults[name]:
+                raise TypeError(
+                    f"Arm(links=…) takes the link fields from its links, got Arm.{name} as well "
+                    f"({getattr(self, name)!r}); set it in the flexgps.Link"
+                )
+            object.__setattr__(self, name, value)
+
+    def to_chain(self) -> Chain:
+        """The arm as a :class:`Chain` of (rigid link 1, flexible link 2), for code that takes
+        any chain; ``Arm(links=arm.to_chain().links) == arm`` up to the dynamics-only fields."""
+        return Chain((
+            Link(length=self.L1, mass=self.link1_mass),
+            Link(length=self.L2, EI=self.EI, rho=self.rho, modes=self.modes, damping=self.damping),
+        ))
 
     @classmethod
     def paper(cls) -> Arm:
@@ -258,3 +294,4 @@ class Arm:
     def natural_frequencies(self) -> np.ndarray:
         """ω_i = λ_i² √(EI/(ρL2⁴)), (modes,) float64, rad/s."""
         return np.array(self.modal_basis().omega)
+
