@@ -4,7 +4,9 @@ Every table's keys are the fields of a dataclass (:class:`~flexgps.Arm`,
 :class:`~flexgps.PathSpec`, ``GAOptions`` and ``GAParams``, ``PSOptions``,
 :class:`~flexgps.planning.PlannerOptions`, ``DynamicsOptions``, the obstacle shapes),
 documented by the field's entry in its class's ``Attributes:`` docstring, so a new option is
-settable and documented with no change here. Read by :mod:`flexgps.planning.toml`.
+settable and documented with no change here. ``[[arm.links]]`` (one table per link of a chain,
+inside ``[arm]``) has the fields of :class:`~flexgps.physics.chain.Link`, documented in the
+file's terms. Read by :mod:`flexgps.planning.toml`.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ from flexgps.geometry import obstacles
 from flexgps.optim import ga, least_squares
 from flexgps.optim import pattern_search as ps
 from flexgps.physics.arm import Arm
+from flexgps.physics.beam import MAX_MODES
+from flexgps.physics.chain import MAX_LINKS, Link
 from flexgps.planning.options import DynamicsOptions, PlannerOptions
 from flexgps.planning.scenarios import PathSpec, Scenario
 
@@ -99,6 +103,20 @@ def _manual(name: str, doc: str, default: Any = None) -> Key:
 
 _SCENARIO_DOCS = functools.cache(lambda: field_docs(Scenario))
 
+#: [[arm.links]] keys documented in the file's terms (a field left out is None in Python);
+#: a Link field not listed here is documented by Link's own docstring.
+_LINK_DOCS = {
+    "length": "undeformed link length, m (required)",
+    "mass": "total mass of the link, kg; default ρ·L for a flexible link, 0 for a rigid one "
+    "(the dynamics only)",
+    "EI": "bending stiffness, N·m²: a link with EI is flexible (an Euler–Bernoulli beam), "
+    "leave it out for a rigid link",
+    "rho": "mass per length, kg/m; required with EI (flexible links only)",
+    "modes": f"retained vibration modes, 1..{MAX_MODES} (flexible links only; default 3)",
+    "damping": "modal damping ratio ζ, one number or one per mode (flexible links only; "
+    "default 0.01)",
+}
+
 #: Legacy short names of [ga] keys, still accepted: key -> field.
 GA_ALIASES = {
     "population": "population_size",
@@ -139,10 +157,19 @@ def schema() -> dict[str, dict[str, Key]]:
                 hint=typing.get_type_hints(Scenario)["link_radius"],
             ),
         },
+        # [[arm.links]]: inside [arm] (TOML's arm.links), one table per link, base first
+        "arm.links": {
+            key.name: dataclasses.replace(key, doc=_LINK_DOCS.get(key.field, key.doc))
+            for key in _keys_of(Link).values()
+        },
         "path": _keys_of(PathSpec),
         "initial": {
-            "theta_deg": _manual("theta_deg", "initial [θ1, θ2], deg"),
-            "theta_rad": _manual("theta_rad", "initial [θ1, θ2], rad; give one of the two"),
+            "theta_deg": _manual(
+                "theta_deg", "initial [θ1, θ2], deg ([[arm.links]]: [θ1, …, θn], one per link)"
+            ),
+            "theta_rad": _manual(
+                "theta_rad", "initial [θ1, θ2], rad (likewise one per link); give one of the two"
+            ),
         },
         "weights": {
             "C1": _manual("C1", sd.get("c1", ""), 0.3),
@@ -174,9 +201,18 @@ def schema_lines() -> list[str]:
     """The schema as text, one key per line (``flexgps scenarios --schema``)."""
     out = ["# Every key of a scenario file; `false` switches an optional setting off (None)."]
     for table, keys in schema().items():
-        out.append(
-            "[[obstacles]]" if table == "obstacles" else f"[{table}]" if table else "# top level"
-        )
+        if table == "arm.links":
+            out += [
+                "[[arm.links]]",
+                f"  # an arm as a chain of 2..{MAX_LINKS} links: one table per link, base first; "
+                "a link with EI is flexible, one without is rigid",
+                "  # replaces [arm] L1, L2, EI, rho, modes, damping, link1_mass (a rigid link then "
+                "a flexible one is the two-link arm); in messages [[arm.links]][i] counts from 0",
+            ]
+        elif table == "obstacles":
+            out.append("[[obstacles]]")
+        else:
+            out.append(f"[{table}]" if table else "# top level")
         for key in keys.values():
             default = "" if key.default is None else f" (default {_show(key.default)})"
             out.append(f"  {key.name:<26} {key.doc.replace('``', '')}{default}")

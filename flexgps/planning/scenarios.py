@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 from typing import Any
 
 import numpy as np
@@ -17,7 +16,10 @@ from flexgps import _checks as checks
 from flexgps.geometry import obstacles, paths
 from flexgps.optim import ga
 from flexgps.physics.arm import Arm
+from flexgps.physics.chain import Chain
 from flexgps.physics.deflection import W0_SHAPES
+from flexgps.planning._errors import ScenarioError
+from flexgps.planning._sizes import check_simulation_size, check_sizes  # the size bounds
 from flexgps.planning.options import DynamicsOptions, PlannerOptions
 
 #: The planner's deflection models: the paper's free vibration, none, or the coupled model
@@ -29,10 +31,6 @@ def sampling_model(deflection: str) -> str:
     """The deflection model of the per-point GA + pattern search: the coupled planner's start
     is the rigid plan."""
     return "rigid" if deflection == "coupled" else deflection
-
-
-class ScenarioError(ValueError):
-    """A scenario (built-in name or TOML file) that cannot be loaded; the message says why."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,69 +103,6 @@ def _waypoints(value) -> tuple[tuple[float, float], ...]:
     return tuple(checks.pair(p, f"PathSpec.waypoints[{i}]") for i, p in enumerate(value))
 
 
-#: Bounds on the planner's sizes, from the memory its arrays need (float64, 8 bytes a value):
-#: - history: the GA's best and mean per generation at every point, ``points × generations``
-#:   values each (the paper: 51 × 200 = 10 200), at most :data:`MAX_HISTORY_VALUES`;
-#: - population: ``population_size × genes`` values per generation, genes = 2 (sequential) or
-#:   2·points (whole-path), at most ``ga.MAX_POPULATION_VALUES`` (1e7: 80 MB a copy);
-#: - whole-path poll: the pattern search polls 2·genes trial points of genes values at once,
-#:   ``2 × genes × genes`` values, at most :data:`MAX_POLL_VALUES`.
-#: Checked when a :class:`Scenario` is made, so before anything compiles.
-MAX_HISTORY_VALUES = 10**8  # 2 histories × 800 MB
-MAX_POLL_VALUES = 10**8  # 800 MB
-
-
-#: Bound on the coupled judge's grid: RK4 steps of (duration + settle). Each step keeps ~20
-#: values of the simulation and 164 of the whole-arm clearance (82 stations × 2), about
-#: 1.5 kB; 2e5 steps (400 s at the paper's 2 ms) are 300 MB.
-MAX_SIMULATION_STEPS = 200_000
-
-
-def check_simulation_size(arm: Arm, path: PathSpec, dynamics: DynamicsOptions) -> int:
-    """The judge's step count, refused (one line) above :data:`MAX_SIMULATION_STEPS`."""
-    from flexgps.physics.dynamics import step_size  # the modal solve: only when it is needed
-
-    try:
-        with np.errstate(all="ignore"):
-            dt = dynamics.dt if dynamics.dt is not None else step_size(arm)
-            dt = min(dt, path.duration / (path.points - 1))
-            steps = math.ceil(path.duration / dt) + math.ceil(dynamics.settle / dt)
-    except (ArithmeticError, ValueError):
-        return 0  # an arm whose modes cannot be computed is refused where they are needed
-    if not steps <= MAX_SIMULATION_STEPS:
-        source = "[dynamics] dt" if dynamics.dt is not None else "ω_max·dt = 0.5 of the arm"
-        raise ScenarioError(
-            f"the coupled judge would need {steps:.3g} RK4 steps ((duration {path.duration:g} s "
-            f"+ settle {dynamics.settle:g} s) / dt {dt:.3g} s from {source}), more than "
-            f"{MAX_SIMULATION_STEPS:.0e}: shorten the path's duration or the settle, or use "
-            "fewer modes"
-        )
-    return steps
-
-
-def check_sizes(path: PathSpec, planner: PlannerOptions) -> None:
-    """Refuse sizes whose arrays cannot fit in memory (see :data:`MAX_HISTORY_VALUES`)."""
-    n, g = path.points, planner.ga
-    checks.size_bound(
-        {"points": n, "generations": g.generations}, MAX_HISTORY_VALUES, "GA history values"
-    )
-    genes = 2 * n if planner.method == "whole-path" else 2
-    factors = {"population_size": g.population_total, "genes": genes}
-    checks.size_bound(
-        factors,
-        ga.MAX_POPULATION_VALUES,
-        "population values per generation",
-        hint=f"genes = {'2 × points' if genes > 2 else '2'} ({planner.method})",
-    )
-    if planner.method == "whole-path" and planner.hybrid:
-        checks.size_bound(
-            [("2", 2), ("genes", genes), ("genes", genes)],
-            MAX_POLL_VALUES,
-            "pattern-search poll values",
-            hint="genes = 2 × points (whole-path)",
-        )
-
-
 @dataclasses.dataclass(frozen=True)
 class Scenario:
     """One planning job. Angles in rad, lengths in m, time in s.
@@ -175,19 +110,24 @@ class Scenario:
     Attributes:
       name: identifier used in outputs.
       path: the desired tip path (:class:`PathSpec`).
-      theta0: (θ1, θ2) initial configuration, rad: the reference of Dj at the first point.
-      arm: the manipulator (:class:`flexgps.Arm`).
+      theta0: (θ1, θ2) initial configuration, rad: the reference of Dj at the first point; a
+        chain of n links: (θ1, …, θn), one angle per joint.
+      arm: the manipulator: the two-link :class:`flexgps.Arm`, or a chain of n links
+        (:class:`flexgps.physics.chain.Chain`, from ``flexgps.Arm(links=…)``).
       c1: weight of the tracking error Ee in [0, 1] (paper eq. 12); C2 = 1 − C1.
       obstacles: circles, triangles, polygons (:mod:`flexgps.geometry`).
       link_radius: half-thickness of the links for the whole-arm clearance, m (>= 0): one
-        number for both links or [link 1, link 2]; it adds to every obstacle's margin for the
-        body (not for the tip or its path). Reported only: the planner does not use it.
+        number for every link or one per link ([link 1, link 2]; a chain: n values, base
+        first); it adds to every obstacle's margin for the body (not for the tip or its path).
+        Reported only: the planner does not use it.
       deflection: 'free' (the paper's free vibration from w0, default), 'rigid' (w ≡ 0) or
         'coupled' (the rigid plan, then inverted through the motion-driven model so the tip
-        stays on the path when the link really bends; :mod:`flexgps.planning.inversion`).
+        stays on the path when the link really bends; :mod:`flexgps.planning.inversion`; not
+        yet for a chain).
       w0: initial shape of the free vibration: 'tip-load' (default), 'zero' or 'mode'.
       delta0: tip value of the initial shape, m.
-      mode: the mode (1-based) used by w0 = 'mode'.
+      mode: the mode (1-based) used by w0 = 'mode' (a chain: of every flexible link, at most
+        the fewest modes among them).
       intermediate: intermediate points between start and goal in the obstacle pipeline.
       avoidance_iterations: bound on the push-out re-checks.
       planner: the planner's static options (:class:`flexgps.planning.PlannerOptions`).
@@ -199,8 +139,8 @@ class Scenario:
 
     name: str
     path: PathSpec
-    theta0: tuple[float, float]
-    arm: Arm = dataclasses.field(default_factory=Arm)
+    theta0: tuple[float, ...]
+    arm: Arm | Chain = dataclasses.field(default_factory=Arm)
     c1: float = 0.3
     obstacles: tuple[Any, ...] = ()
     deflection: str = "free"
@@ -223,25 +163,39 @@ class Scenario:
         if not 0.0 <= c1 <= 1.0:
             raise ScenarioError(f"Scenario.c1 must be a number in [0, 1] (C2 = 1 − C1), got {c1!r}")
         put("c1", c1)
-        put("theta0", checks.pair(self.theta0, "Scenario.theta0", unit="rad"))
+        chain, n = isinstance(self.arm, Chain), _n_links(self.arm)
+        if chain:
+            put("theta0", angles(self.theta0, n, "Scenario.theta0", unit="rad"))
+        else:
+            put("theta0", checks.pair(self.theta0, "Scenario.theta0", unit="rad"))
         if not isinstance(self.path, PathSpec):
             raise TypeError(
                 f"Scenario.path must be a flexgps.PathSpec, got {type(self.path).__name__}"
             )
-        if not isinstance(self.arm, Arm):
-            raise TypeError(f"Scenario.arm must be a flexgps.Arm, got {type(self.arm).__name__}")
-        for name in ("L1", "L2", "EI", "rho", "payload_mass", "payload_inertia"):
+        if not isinstance(self.arm, (Arm, Chain)):
+            raise TypeError(
+                "Scenario.arm must be a flexgps.Arm (or a chain of links, flexgps.Arm(links=…)), "
+                f"got {type(self.arm).__name__}"
+            )
+        for name in () if chain else ("L1", "L2", "EI", "rho", "payload_mass", "payload_inertia"):
             if np.ndim(getattr(self.arm, name)) != 0:
                 raise ScenarioError(
                     f"Scenario.arm.{name} must be a single number for planning, got "
                     f"{checks.show(getattr(self.arm, name))}"
                 )
-        put("link_radius", _link_radius(self.link_radius))
+        put("link_radius", _link_radius(self.link_radius, n))
         checks.choice(self.deflection, "Scenario.deflection", PLANNING_MODELS)
+        if chain and self.deflection == "coupled":
+            raise ScenarioError(
+                f"Scenario.deflection 'coupled' is not available for a chain of {n} "
+                "links yet (the coupled model for chains is being built): use 'free' or 'rigid'"
+            )
         put("delta0", checks.real(self.delta0, "Scenario.delta0", unit="m"))
         if not callable(self.w0):
             checks.choice(self.w0, "Scenario.w0", W0_SHAPES)
-        if self.w0 == "mode":
+        if self.w0 == "mode" and chain:
+            _check_chain_mode(self.mode, self.arm)
+        elif self.w0 == "mode":
             checks.integer(self.mode, "Scenario.mode", minimum=1, maximum=self.arm.modes)
         put("intermediate", checks.integer(self.intermediate, "Scenario.intermediate", minimum=1))
         put(
@@ -263,7 +217,7 @@ class Scenario:
                 "Scenario.dynamics must be a flexgps.planning.DynamicsOptions, got "
                 f"{type(self.dynamics).__name__}"
             )
-        check_sizes(self.path, self.planner)
+        check_sizes(self.path, self.planner, n)
         check_simulation_size(self.arm, self.path, self.dynamics)
 
     def replace(self, **changes) -> Scenario:
@@ -271,25 +225,73 @@ class Scenario:
         return dataclasses.replace(self, **changes)
 
 
-def _link_radius(value) -> float | tuple[float, float]:
-    """``Scenario.link_radius`` checked: a float, or a pair of floats (one per link), m."""
-    text = "a number >= 0 in m, or one per link [link 1, link 2]"
+def _n_links(arm) -> int:
+    """The arm's number of links (and joints, and genes a point): 2 for the two-link Arm."""
+    return arm.n if isinstance(arm, Chain) else 2
+
+
+def angles(value, n: int, name: str, *, unit: str = "rad") -> tuple[float, ...]:
+    """``value`` as n finite angles (a list, tuple or ``(n,)`` array), one per joint.
+
+    Raises ScenarioError (a ValueError) naming ``name`` and the count expected:
+    ``Scenario.theta0 must be n = 3 angles (θ1 … θ3) in rad, got (1.0, 2.0) (2 values)``.
+    """
+    text = f"n = {n} angles ({'θ1, θ2' if n == 2 else f'θ1 … θ{n}'}) in {unit}"
+    if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__len__"):
+        raise ScenarioError(f"{name} must be {text}, got {checks.show(value)}")
+    items = list(np.asarray(value).tolist()) if isinstance(value, np.ndarray) else list(value)
+    if len(items) != n:
+        raise ScenarioError(
+            f"{name} must be {text}, got {checks.show(value)} ({len(items)} values)"
+        )
+    try:
+        return tuple(checks.real(v, name) for v in items)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{name} must be {text}, got {checks.show(value)}") from None
+
+
+def _check_chain_mode(mode, arm: Chain) -> None:
+    """``Scenario.mode`` for w0 = 'mode' on a chain: a mode every flexible link retains."""
+    if not arm.flexible:
+        raise ScenarioError(
+            "Scenario.w0 'mode' needs a flexible link, but every link of the chain is rigid: "
+            "use 'zero' or 'tip-load'"
+        )
+    fewest = min(arm.flexible, key=lambda i: arm.links[i].modes)
+    top = arm.links[fewest].modes
+    checks.integer(
+        mode,
+        "Scenario.mode",
+        minimum=1,
+        maximum=top,
+        expected=f"an integer in [1, {top}] (a mode of every flexible link: "
+        f"Scenario.arm.links[{fewest}] retains {top})",
+    )
+
+
+def _link_radius(value, n: int) -> float | tuple[float, ...]:
+    """``Scenario.link_radius`` checked: a float, or n floats (one per link), m."""
+    text = "a number >= 0 in m, or one per link " + (
+        "[link 1, link 2]" if n == 2 else f"({n} values, base first)"
+    )
     many = isinstance(value, (list, tuple, np.ndarray))
     try:
-        if many and len(value) != 2:
-            raise ValueError(f"{len(value)} values for 2 links")
+        if many and len(value) != n:
+            raise ValueError(f"{len(value)} values for {n} links")
         items = [checks.real(v, "link_radius", minimum=0.0) for v in (value if many else [value])]
     except (TypeError, ValueError):
         raise ScenarioError(
             f"Scenario.link_radius must be {text}, got {checks.show(value)}"
         ) from None
-    return (items[0], items[1]) if many else items[0]
+    return tuple(items) if many else items[0]
 
 
-def link_radii(scenario: Scenario) -> tuple[float, float]:
-    """(link 1, link 2) half-thickness in m of ``scenario.link_radius`` (one number: both)."""
+def link_radii(scenario: Scenario) -> tuple[float, ...]:
+    """One half-thickness per link in m of ``scenario.link_radius`` (one number: every link):
+    (link 1, link 2) for the two-link arm, n values for a chain of n links."""
     r = scenario.link_radius
-    return (float(r), float(r)) if np.ndim(r) == 0 else (float(r[0]), float(r[1]))
+    n = _n_links(scenario.arm)
+    return (float(r),) * n if np.ndim(r) == 0 else tuple(float(x) for x in r)
 
 
 #: Overrides accepted by :func:`apply_overrides` besides the :class:`Scenario` fields, and the

@@ -7,21 +7,19 @@ documented by the field's entry in its class's ``Attributes:`` docstring, so a n
 settable and documented with no change here. An unknown key is an error that names it (a typo
 is never silently ignored); values are checked for their TOML type here and for their range by
 the dataclasses.
+
+The arm (``[arm]`` or ``[[arm.links]]``) and ``[initial]`` are read by
+:mod:`flexgps.planning._toml_arm`; the TOML type check of every value and the renaming of the
+dataclasses' messages to the file's keys are :mod:`flexgps.planning._toml_values`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
-import re
 import tomllib
-import types
-import typing
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path as FilePath
-from typing import Any
 
-from flexgps import _checks as checks
 from flexgps.optim import ga, least_squares
 from flexgps.optim import pattern_search as ps
 from flexgps.physics.arm import Arm
@@ -34,144 +32,18 @@ from flexgps.planning._schema import (
     schema_lines,
 )
 from flexgps.planning._schema import SHAPES as _SHAPES
+from flexgps.planning._toml_arm import arm_from_tables, as_file_names, theta0
+from flexgps.planning._toml_values import (
+    build,
+    class_prefixes,
+    number,
+    only_fields,
+    read_table,
+    table_of,
+)
 from flexgps.planning.builtins import BUILTIN
 from flexgps.planning.options import DynamicsOptions, PlannerOptions
 from flexgps.planning.scenarios import PathSpec, Scenario, ScenarioError
-
-# ---------------------------------------------------------------------------------------------
-# Values: the TOML type check (ranges are the dataclasses' job)
-
-
-def _pair(value, where: str) -> tuple[float, float]:
-    if not isinstance(value, list):
-        raise ScenarioError(f"{where} must be [x, y] with two finite numbers, got {value!r}")
-    try:
-        return checks.pair(value, where, unit="")
-    except (TypeError, ValueError):
-        raise ScenarioError(
-            f"{where} must be [x, y] with two finite numbers, got {checks.show(value)}"
-        ) from None
-
-
-def _number(value, where: str, *, finite: bool = True) -> float:
-    try:
-        return checks.real(value, where, finite=finite)
-    except (TypeError, ValueError) as err:
-        raise ScenarioError(str(err)) from None
-
-
-def _convert(value, hint, where: str):
-    """``value`` from TOML as the field of type ``hint`` expects it (lists to tuples, ...)."""
-    union = typing.get_origin(hint) in (typing.Union, types.UnionType)
-    kinds = [a for a in typing.get_args(hint) if a is not type(None)] if union else [hint]
-    if union and value is False and type(None) in typing.get_args(hint):
-        return None  # `false` switches an optional setting off (e.g. max_stall_generations)
-    if bool in kinds and len(kinds) == 1:
-        if not isinstance(value, bool):
-            raise ScenarioError(f"{where} must be true or false, got {value!r}")
-        return value
-    tuples = [k for k in kinds if typing.get_origin(k) is tuple]
-    if isinstance(value, list):
-        if tuples:
-            inner = typing.get_args(tuples[0])
-            if inner == (float, float):
-                return _pair(value, where)
-            if inner and typing.get_origin(inner[0]) is tuple:  # tuple of pairs
-                if len(value) < 2:
-                    raise ScenarioError(
-                        f"{where} must be a list of at least two [x, y] pairs, got {value!r}"
-                    )
-                return tuple(_pair(v, f"{where}[{i}]") for i, v in enumerate(value))
-            return tuple(value)
-        if kinds == [int] or float in kinds or Any in kinds:
-            raise ScenarioError(f"{where} must be a single number, got the list {value!r}")
-        raise ScenarioError(f"{where} must be a single value, got the list {value!r}")
-    if tuples and kinds == tuples:
-        raise ScenarioError(f"{where} must be a list, got {checks.show(value)}")
-    if isinstance(value, Mapping):
-        raise ScenarioError(f"{where} must be a single value, got the table {value!r}")
-    if float in kinds and not (int in kinds and isinstance(value, int)):
-        return _number(value, where, finite=False)  # ranges (finite, > 0) are the classes' job
-    if kinds == [int] and (isinstance(value, bool) or not isinstance(value, int)):
-        raise ScenarioError(f"{where} must be an integer, got {checks.show(value)}")
-    return value
-
-
-def _fields(
-    table: Mapping,
-    where: str,
-    *,
-    aliases: Mapping[str, str] | None = None,
-    names: dict[str, str] | None = None,
-    label: str | None = None,
-) -> dict:
-    """``{field: value}`` of one table, every key known and type-checked.
-
-    ``names`` receives ``{field: key as written}``, so later messages name the user's key.
-    """
-    keys = schema()[where]
-    label = label or (f"[{where}]" if where else "top level")
-    out: dict[str, Any] = {}
-    for name, value in table.items():
-        field = (aliases or {}).get(name)
-        key = next((k for k in keys.values() if k.field == field), None) if field else None
-        key = key or keys.get(name)
-        if key is None:
-            raise ScenarioError(
-                f"unknown key {name!r} in {label}; expected one of: {', '.join(keys)}"
-            )
-        if key.field in out:
-            raise ScenarioError(f"{label} sets {key.field!r} twice (through {name!r})")
-        spot = name if label == "top level" else f"{label} {name}"
-        if label.startswith("obstacles["):
-            spot = f"{label}.{name}"
-        out[key.field] = _convert(value, key.hint, spot)
-        if names is not None:
-            names[key.field] = name
-    return out
-
-
-def _table(doc: Mapping, name: str) -> Mapping:
-    table = doc.get(name, {})
-    if not isinstance(table, Mapping):
-        raise ScenarioError(f"[{name}] must be a table, got {type(table).__name__}")
-    return table
-
-
-def _renamed(message: str, prefixes: Mapping[str, str]) -> str | None:
-    """``message`` with its leading ``Class.field`` replaced by the TOML name, else None."""
-    for prefix, label in prefixes.items():
-        if re.match(re.escape(prefix) + r"(?![\w])", message):
-            return label + message[len(prefix) :]
-    return None
-
-
-def _build(where: str, make: Callable[[], Any], prefixes: Mapping[str, str] | None = None):
-    """``make()``; its ValueError/TypeError as a ScenarioError naming the table and key."""
-    try:
-        return make()
-    except (ValueError, TypeError) as err:  # ScenarioError is a ValueError
-        message = str(err)
-    renamed = _renamed(message, prefixes or {})
-    if renamed is not None:
-        raise ScenarioError(renamed) from None
-    if message.startswith(("[", "obstacles[")) or where == "scenario":
-        raise ScenarioError(message) from None
-    raise ScenarioError(f"[{where}] {message}") from None
-
-
-def _prefixes(cls_name: str, table: str, names: Mapping[str, str], fields) -> dict[str, str]:
-    """``{"Arm.L1": "[arm] L1", ...}`` for every field of a class read from ``[table]``."""
-    out = {}
-    for field in sorted(fields, key=len, reverse=True):
-        key = names.get(field, field)
-        out[f"{cls_name}.{field}"] = f"{table} {key}" if table else key
-    return out
-
-
-def _only(fields: Mapping, cls) -> dict:
-    names = cls._fields if hasattr(cls, "_fields") else {f.name for f in dataclasses.fields(cls)}
-    return {k: v for k, v in fields.items() if k in names}
 
 
 def _obstacle(entry, index: int):
@@ -179,7 +51,7 @@ def _obstacle(entry, index: int):
     if not isinstance(entry, Mapping):
         raise ScenarioError(f"[[obstacles]] entry {index} must be a table")
     names: dict[str, str] = {}
-    fields = _fields(entry, "obstacles", names=names, label=label)
+    fields = read_table(entry, "obstacles", names=names, label=label)
     kind = fields.pop("kind", None)
     cls = _SHAPES.get(kind)
     if cls is None:
@@ -197,28 +69,15 @@ def _obstacle(entry, index: int):
     prefixes[f"{cls.__name__}.vertices"] = f"{label}.vertices"
     prefixes[f"{cls.__name__} vertex"] = f"{label} vertex"
     prefixes[cls.__name__] = label
-    return _build(label, lambda: cls(**fields), prefixes)
-
-
-def _theta0(init: Mapping) -> tuple[float, float]:
-    for key in init:
-        if key not in ("theta_deg", "theta_rad"):
-            raise ScenarioError(
-                f"unknown key {key!r} in [initial]; expected one of: theta_deg, theta_rad"
-            )
-    if ("theta_deg" in init) == ("theta_rad" in init):
-        raise ScenarioError("[initial] needs exactly one of theta_deg = [θ1, θ2] or theta_rad")
-    if "theta_deg" in init:
-        return tuple(math.radians(a) for a in _pair(init["theta_deg"], "[initial] theta_deg"))
-    return _pair(init["theta_rad"], "[initial] theta_rad")
+    return build(label, lambda: cls(**fields), prefixes)
 
 
 def _c1(weights: Mapping) -> float:
     for key in weights:
         if key not in ("C1", "C2"):
             raise ScenarioError(f"unknown key {key!r} in [weights]; expected one of: C1, C2")
-    c1 = _number(weights.get("C1", 0.3), "[weights] C1")
-    if "C2" in weights and abs(c1 + _number(weights["C2"], "[weights] C2") - 1.0) > 1e-12:
+    c1 = number(weights.get("C1", 0.3), "[weights] C1")
+    if "C2" in weights and abs(c1 + number(weights["C2"], "[weights] C2") - 1.0) > 1e-12:
         raise ScenarioError(
             f"[weights] C1 + C2 must be 1, got C1={weights['C1']!r}, C2={weights['C2']!r}"
         )
@@ -245,7 +104,7 @@ def scenario_from_dict(doc: Mapping, *, default_name: str = "scenario") -> Scena
     Raises:
       ScenarioError: one line naming the table and key (``[arm] L1 must be ...``) and the value.
     """
-    tables = [t for t in schema() if t]
+    tables = [t for t in schema() if t and "." not in t]  # not [[arm.links]]: inside [arm]
     for key in doc:
         if key not in tables and key not in schema()[""]:
             raise ScenarioError(
@@ -253,76 +112,80 @@ def scenario_from_dict(doc: Mapping, *, default_name: str = "scenario") -> Scena
                 f"{', '.join([*schema()[''], *tables])}"
             )
     names: dict[str, dict[str, str]] = {t: {} for t in tables}
-    top = _fields({k: v for k, v in doc.items() if k not in tables}, "")
-    arm_f = _fields(_table(doc, "arm"), "arm", names=names["arm"])
-    path_f = _fields(_table(doc, "path"), "path", names=names["path"])
-    avoid_f = _fields(_table(doc, "avoidance"), "avoidance")
-    ga_f = _fields(_table(doc, "ga"), "ga", aliases=GA_ALIASES, names=names["ga"])
-    ps_f = _fields(_table(doc, "pattern_search"), "pattern_search", names=names["pattern_search"])
-    planner_f = _fields(_table(doc, "planner"), "planner", names=names["planner"])
-    dynamics_f = _fields(_table(doc, "dynamics"), "dynamics", names=names["dynamics"])
-    inversion_f = _fields(_table(doc, "inversion"), "inversion", names=names["inversion"])
+    top = read_table({k: v for k, v in doc.items() if k not in tables}, "")
+    arm_table = table_of(doc, "arm")
+    arm_keys = {k: v for k, v in arm_table.items() if k != "links"}  # links: _toml_arm
+    arm_f = read_table(arm_keys, "arm", names=names["arm"])
+    path_f = read_table(table_of(doc, "path"), "path", names=names["path"])
+    avoid_f = read_table(table_of(doc, "avoidance"), "avoidance")
+    ga_f = read_table(table_of(doc, "ga"), "ga", aliases=GA_ALIASES, names=names["ga"])
+    ps_f = read_table(
+        table_of(doc, "pattern_search"), "pattern_search", names=names["pattern_search"]
+    )
+    planner_f = read_table(table_of(doc, "planner"), "planner", names=names["planner"])
+    dynamics_f = read_table(table_of(doc, "dynamics"), "dynamics", names=names["dynamics"])
+    inversion_f = read_table(table_of(doc, "inversion"), "inversion", names=names["inversion"])
 
     def prefixes(cls, table: str) -> dict[str, str]:
-        fields = (
-            cls._fields if hasattr(cls, "_fields") else [f.name for f in dataclasses.fields(cls)]
-        )
-        return _prefixes(cls.__name__, f"[{table}]", names[table], fields)
+        return class_prefixes(cls, table, names[table])
 
     if "kind" not in path_f:
         raise ScenarioError("[path] needs kind = 'line' | 'circle' | 'waypoints'")
     raw_obstacles = doc.get("obstacles", [])
     if not isinstance(raw_obstacles, list):
         raise ScenarioError("obstacles must be an array of tables: [[obstacles]]")
-    ga_options = _build(
-        "ga", lambda: ga.GAOptions(**_only(ga_f, ga.GAOptions)), prefixes(ga.GAOptions, "ga")
+    ga_options = build(
+        "ga", lambda: ga.GAOptions(**only_fields(ga_f, ga.GAOptions)), prefixes(ga.GAOptions, "ga")
     )
-    ga_params = _build(
+    ga_params = build(
         "ga",
-        lambda: ga.check_params(ga.GAParams(**_only(ga_f, ga.GAParams))),
+        lambda: ga.check_params(ga.GAParams(**only_fields(ga_f, ga.GAParams))),
         prefixes(ga.GAParams, "ga"),
     )
-    pattern_search = _build(
+    pattern_search = build(
         "pattern_search", lambda: ps.PSOptions(**ps_f), prefixes(ps.PSOptions, "pattern_search")
     )
-    inversion = _build(
+    inversion = build(
         "inversion",
         lambda: least_squares.LMOptions(**inversion_f),
         prefixes(least_squares.LMOptions, "inversion"),
     )
-    planner = _build(
+    planner = build(
         "planner",
         lambda: PlannerOptions(
             ga=ga_options, pattern_search=pattern_search, inversion=inversion, **planner_f
         ),
         prefixes(PlannerOptions, "planner"),
     )
-    dynamics = _build(
+    dynamics = build(
         "dynamics",
         lambda: DynamicsOptions(**dynamics_f),
         prefixes(DynamicsOptions, "dynamics"),
     )
     scenario_kw = {k: arm_f.pop(k) for k in _ARM_SCENARIO_FIELDS if k in arm_f}
-    arm = _build("arm", lambda: Arm(**arm_f), prefixes(Arm, "arm"))
-    path = _build("path", lambda: PathSpec(**path_f), prefixes(PathSpec, "path"))
-    return _build(
-        "scenario",
-        lambda: Scenario(
-            name=str(top.get("name", default_name)),
-            description=str(top.get("description", "")),
-            arm=arm,
-            path=path,
-            theta0=_theta0(_table(doc, "initial")),
-            c1=_c1(_table(doc, "weights")),
-            obstacles=tuple(_obstacle(e, i) for i, e in enumerate(raw_obstacles)),
-            planner=planner,
-            ga_params=ga_params,
-            dynamics=dynamics,
-            **scenario_kw,
-            **avoid_f,
-        ),
-        _SCENARIO_PREFIXES,
-    )
+    arm = arm_from_tables(arm_table, arm_f, names["arm"], prefixes(Arm, "arm"))
+    path = build("path", lambda: PathSpec(**path_f), prefixes(PathSpec, "path"))
+    try:
+        return build(
+            "scenario",
+            lambda: Scenario(
+                name=str(top.get("name", default_name)),
+                description=str(top.get("description", "")),
+                arm=arm,
+                path=path,
+                theta0=theta0(table_of(doc, "initial"), arm),
+                c1=_c1(table_of(doc, "weights")),
+                obstacles=tuple(_obstacle(e, i) for i, e in enumerate(raw_obstacles)),
+                planner=planner,
+                ga_params=ga_params,
+                dynamics=dynamics,
+                **scenario_kw,
+                **avoid_f,
+            ),
+            _SCENARIO_PREFIXES,
+        )
+    except ScenarioError as err:
+        raise ScenarioError(as_file_names(str(err))) from None
 
 
 def sweep_table(name_or_path: str | FilePath) -> dict:
