@@ -65,7 +65,10 @@ PAPER = ("paper-line", "paper-circle", "paper-obstacle-1", "paper-obstacle-2")
 
 
 def test_builtins_are_the_papers_cases_and_the_fast_ones():
-    assert set(BUILTIN) == {*PAPER, "fast-line", "fast-circle", "fast-obstacle"}
+    assert set(BUILTIN) == {
+        *PAPER, "fast-line", "fast-circle", "fast-obstacle",
+        "three-link-line", "three-link-obstacle-1", "three-link-obstacle-2", "four-link-line",
+    }
     line = load_scenario("paper-line")
     assert (line.path.start, line.path.end) == ((0.8, 0.8), (0.3, 0.3))
     np.testing.assert_allclose(np.degrees(line.theta0), (60.0, 90.0))
@@ -238,7 +241,8 @@ EXAMPLES = {
         "max_function_evaluations": 500,
         "bind_tolerance": 1e-4,
     },
-    "planner": {"method": "whole-path", "window": "absolute", "hybrid": False, "ps_starts": 2},
+    "planner": {"method": "whole-path", "window": "absolute", "hybrid": False, "ps_starts": 2,
+                "refinement": "fitness"},
     "dynamics": {"settle": 0.5, "dt": 1e-3, "jumps": False, "error_tolerance": 0.01},
     "inversion": {
         "max_iterations": 7,

@@ -86,8 +86,13 @@ def cmd_run(args) -> int:
         args,
         f"flexgps: compiled in {result.compile_time_s:.2f} s, "
         f"planned in {result.run_time_s:.3f} s; "
-        f"max error {result.summary['max_error_m']:.3e} m at the samples, "
-        f"{result.dynamics.max_error_m:.3e} m under the coupled model",
+        f"max error {result.summary['max_error_m']:.3e} m at the samples"
+        + (
+            f", ΣDj {result.summary['total_joint_displacement']:.4g} rad² "
+            f"({result.summary['oracle_ratio']:.3g}× the minimum-displacement oracle's)"
+            if result.dynamics is None
+            else f", {result.dynamics.max_error_m:.3e} m under the coupled model"
+        ),
     )
     for message in result.warnings:  # shown even with --quiet: they concern the result
         print(f"flexgps: warning: {message}", file=sys.stderr)
@@ -98,10 +103,12 @@ def cmd_run(args) -> int:
         ),
         "trajectory.csv": io.write_csv(out / "trajectory.csv", result.trajectory_columns()),
     }
-    simulation = planning.simulate(result)  # the fine grid of the coupled judge
-    files["dynamics.csv"] = io.write_csv(
-        out / "dynamics.csv", planning.simulation_columns(simulation)
-    )
+    simulation = None
+    if result.dynamics is not None:  # a chain of links has no coupled judge yet
+        simulation = planning.simulate(result)  # the fine grid of the coupled judge
+        files["dynamics.csv"] = io.write_csv(
+            out / "dynamics.csv", planning.simulation_columns(simulation)
+        )
     if not args.no_figures:
         from flexgps import plotting  # matplotlib costs ~0.7 s of start-up: only when drawing
 

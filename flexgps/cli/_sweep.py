@@ -190,6 +190,7 @@ def _pareto_figure(rows, scenario, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     from flexgps import plotting
+    from flexgps.physics.chain import Chain
 
     fig, ax = plt.subplots(figsize=(6, 4.5))
     n = rows["c1"].size
@@ -199,6 +200,14 @@ def _pareto_figure(rows, scenario, path: Path) -> None:
         ax.set_xlabel("ΣDj of the coupled plan (rad²)")
         ax.set_ylabel("max tracking error under the coupled model (m)")
         ax.set_title(f"{scenario.name}: coupled plans, {n} members")
+    elif isinstance(scenario.arm, Chain):  # the anchored refinement keeps the GA's choice
+        dj = rows["total_joint_displacement"]
+        plotting.plot_pareto(rows["ga_error_sum_m"], dj, rows["c1"], ax=ax)
+        if np.all(dj > 0) and dj.max() > 20 * dj.min():
+            ax.set_xscale("log")
+        ax.set_xlabel("ΣDj of the final plan (rad²)")
+        ax.set_ylabel("ΣEe of the GA stage (m)")
+        ax.set_title(f"{scenario.name}: final ΣDj against the GA's error, {n} members")
     else:
         plotting.plot_pareto(rows["ga_error_sum_m"], rows["ga_dj_sum"], rows["c1"], ax=ax)
         ax.set_title(f"{scenario.name}: GA stage, {n} members")

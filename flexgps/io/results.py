@@ -76,6 +76,8 @@ def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
     summary = dict(plan.summary)
     if wall_time_s is not None:
         summary["wall_time_s"] = float(wall_time_s)
+    if plan.dynamics is None:  # a chain of links (ChainPlan)
+        return chain_document(plan, summary)
     dynamics = to_jsonable(plan.dynamics)
     dynamics.pop("clearance", None)  # its own block, below
     return to_jsonable(
@@ -93,25 +95,62 @@ def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
                 "branch": plan.oracle.branch,
                 "branch_flips": plan.oracle.flips,
             },
-            "definition": {
-                "arm": s.arm,
-                "path": s.path,
-                "theta0_rad": s.theta0,
-                "c1": s.c1,
-                "c2": 1.0 - s.c1,
-                "obstacles": list(s.obstacles),
+            "definition": _definition(s),
+            "options": {"planner": s.planner, "ga_params": s.ga_params, "dynamics": s.dynamics},
+            "environment": environment(),
+        }
+    )
+
+
+def _definition(s) -> dict[str, Any]:
+    return {
+        "arm": s.arm,
+        "path": s.path,
+        "theta0_rad": s.theta0,
+        "c1": s.c1,
+        "c2": 1.0 - s.c1,
+        "obstacles": list(s.obstacles),
+        "link_radius_m": s.link_radius,
+        "deflection": {"model": s.deflection, "w0": s.w0, "delta0": s.delta0, "mode": s.mode},
+        "avoidance": {"intermediate": s.intermediate, "max_iterations": s.avoidance_iterations},
+    }
+
+
+def chain_document(plan, summary: dict[str, Any]) -> dict[str, Any]:
+    """``result.json`` of a plan on a chain of links
+    (:class:`~flexgps.planning.chain_plan.ChainPlan`).
+
+    As :func:`result_document`, with the minimum-displacement oracle (``oracle``: its ΣDj, the
+    plan's ratio to it, per point the local least Dj, the plan's gap in Dj and in θ) and the
+    links' clearance at the samples; ``dynamics`` is null: the coupled judge does not take
+    chains yet (the sampling model is the only one).
+    """
+    s, o, c = plan.scenario, plan.oracle, plan.clearance
+    return to_jsonable(
+        {
+            "scenario": s.name,
+            "description": s.description,
+            "seed": plan.seed,
+            "summary": summary,
+            "warnings": list(plan.warnings),
+            "dynamics": None,
+            "clearance": None if c.body is None else {
+                "model": s.deflection,
+                "at": "samples",
                 "link_radius_m": s.link_radius,
-                "deflection": {
-                    "model": s.deflection,
-                    "w0": s.w0,
-                    "delta0": s.delta0,
-                    "mode": s.mode,
-                },
-                "avoidance": {
-                    "intermediate": s.intermediate,
-                    "max_iterations": s.avoidance_iterations,
-                },
+                "links_m": c.body.min(axis=0),  # (M, n): per obstacle and link
+                "collision_instants": c.collisions,
             },
+            "oracle": {
+                "total_joint_displacement": o.total_dj,
+                "ratio": summary["oracle_ratio"],
+                "dj": o.dj,
+                "local_dj": o.local_dj,
+                "dj_gap": o.dj_gap,
+                "gap_rad": o.gap,
+                "converged": o.converged,
+            },
+            "definition": _definition(s),
             "options": {"planner": s.planner, "ga_params": s.ga_params, "dynamics": s.dynamics},
             "environment": environment(),
         }

@@ -44,8 +44,9 @@ COLUMNS = (
 HEADER = ",".join(COLUMNS)
 #: Columns that hold errors or joint displacements: finite and ≥ 0.
 STATISTICS = COLUMNS[3:10]
-#: The values of the branch column (a branch per member, or "mixed" if it changes on the path).
-BRANCHES = (*BRANCH_NAMES, "mixed")
+#: The values of the branch column (a branch per member, "mixed" if it changes on the path, or
+#: "none" for a chain of links, which has no elbow branches).
+BRANCHES = (*BRANCH_NAMES, "mixed", "none")
 
 
 def columns(grid_fields=()) -> tuple[str, ...]:

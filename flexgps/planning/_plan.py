@@ -11,7 +11,7 @@ import math
 import os
 import time
 import warnings
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import jax
 import numpy as np
@@ -19,6 +19,7 @@ import numpy as np
 from flexgps.optim import ga
 from flexgps.optim import pattern_search as ps
 from flexgps.physics import dynamics
+from flexgps.physics.chain import Chain
 from flexgps.planning import coupled, evaluate, inversion
 from flexgps.planning._compile import compiled_plan
 from flexgps.planning._core import PointTrace
@@ -33,6 +34,9 @@ from flexgps.planning.records import (
 )
 from flexgps.planning.scenarios import Scenario, apply_overrides
 from flexgps.planning.toml import load_scenario
+
+if TYPE_CHECKING:
+    from flexgps.planning.chain_plan import ChainPlan
 
 
 class PlanWarning(UserWarning):
@@ -286,7 +290,7 @@ def check_seed(seed) -> int:
     return int(seed)
 
 
-def plan(scenario: Scenario | str, seed: int = 0, **overrides) -> Plan:
+def plan(scenario: Scenario | str, seed: int = 0, **overrides) -> Plan | ChainPlan:
     """Plan the joint trajectory of ``scenario`` (DESIGN §4).
 
     Args:
@@ -297,7 +301,10 @@ def plan(scenario: Scenario | str, seed: int = 0, **overrides) -> Plan:
         ``generations=50``, ``method="whole-path"``).
 
     Returns:
-      :class:`Plan`. What is not good about it is in ``plan.warnings`` (``summary["ok"]`` is
+      :class:`Plan`, or for an arm of links other than the paper's (rigid, flexible) pair
+      (``flexgps.Arm(links=…)``, a :class:`~flexgps.physics.chain.Chain`) a
+      :class:`~flexgps.planning.chain_plan.ChainPlan`. What is not good about it is in
+      ``plan.warnings`` (``summary["ok"]`` is
       False) and is also issued with :func:`warnings.warn`: :class:`PlanWarning`, or
       ``EndpointInsideWarning`` for an endpoint inside an obstacle.
     """
@@ -311,13 +318,19 @@ def plan(scenario: Scenario | str, seed: int = 0, **overrides) -> Plan:
         )
     if overrides:
         scenario = apply_overrides(scenario, **overrides)
-    prep = prepare(scenario)  # EndpointInsideWarning is issued here
-    key, problem = jax.random.PRNGKey(seed), problem_arrays(prep)
-    compiled, compile_s = compiled_plan(key, problem, scenario.planner)
-    t0 = time.perf_counter()
-    trace = jax.block_until_ready(compiled(key, problem))
-    run_s = time.perf_counter() - t0
-    result = assemble(prep, seed, trace, compile_s, run_s)
+    if isinstance(scenario.arm, Chain):  # any chain but the paper's (rigid, flexible) pair
+        from flexgps.planning.chain_plan import plan_prepared, prepare_chain
+
+        prep = prepare_chain(scenario)
+        result = plan_prepared(prep, seed)
+    else:
+        prep = prepare(scenario)  # EndpointInsideWarning is issued here
+        key, problem = jax.random.PRNGKey(seed), problem_arrays(prep)
+        compiled, compile_s = compiled_plan(key, problem, scenario.planner)
+        t0 = time.perf_counter()
+        trace = jax.block_until_ready(compiled(key, problem))
+        run_s = time.perf_counter() - t0
+        result = assemble(prep, seed, trace, compile_s, run_s)
     news = result.warnings[len(prep.warnings) :]
     if news:
         warnings.warn(f"{scenario.name}: " + "; ".join(news), PlanWarning, stacklevel=2)

@@ -21,7 +21,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from flexgps.planning import _grid, evaluate, inversion
+from flexgps.physics.chain import Chain
+from flexgps.planning import _grid, chain_sweep, evaluate, inversion
 from flexgps.planning._compile import compile_cached
 from flexgps.planning._core import plan_arrays
 from flexgps.planning._members import (  # noqa: F401  (re-exported: the sweep's public helpers)
@@ -61,6 +62,8 @@ class SweepResult(NamedTuple):
     chunks: int
     grid_fields: tuple[str, ...] = ()  # the scenario fields of a grid sweep (:mod:`._grid`)
     grid_values: np.ndarray | None = None  # (M, len(grid_fields)) their values per member
+    #: rad², ΣDj of the minimum-displacement oracle chain per member (chains of links only)
+    oracle_total_joint_displacement: np.ndarray | None = None
 
 
 @functools.partial(jax.jit, static_argnames=("options",))
@@ -232,8 +235,10 @@ def _keep(member, skip) -> bool:
 
 def _run_variant(scenario, values, todo, chunk: int, shard: bool, timing: dict):
     """Yield the summary of each chunk of ``todo`` (``(c1, seed)`` members of one variant)."""
-    prep = prepare(scenario)
-    base = problem_arrays(prep)
+    chain = isinstance(scenario.arm, Chain)
+    prep = chain_sweep.prepare(scenario) if chain else prepare(scenario)
+    base = chain_sweep.problem_arrays(prep) if chain else problem_arrays(prep)
+    batched = chain_sweep.batched if chain else _batched
     options = scenario.planner
     sharding = _device_sharding(chunk) if shard else None
     compiled = None
@@ -246,7 +251,7 @@ def _run_variant(scenario, values, todo, chunk: int, shard: bool, timing: dict):
             c1s, keys = jax.device_put(c1s, sharding), jax.device_put(keys, sharding)
         args = (keys, base._replace(c1=c1s))
         if compiled is None:  # one executable for every chunk (same padded shape)
-            compiled, seconds = compile_cached(_batched, args, options)
+            compiled, seconds = compile_cached(batched, args, options)
             timing["compile"] += seconds
         t0 = time.perf_counter()
         trace = jax.block_until_ready(compiled(*args))
@@ -254,7 +259,9 @@ def _run_variant(scenario, values, todo, chunk: int, shard: bool, timing: dict):
         size = len(block)
         trace = jax.tree_util.tree_map(lambda a, size=size: np.asarray(a)[:size], trace)
         c1_block, seed_block = [m[0] for m in block], [m[1] for m in block]
-        if scenario.deflection == "coupled":
+        if chain:
+            part = chain_sweep.summarise(prep, c1_block, seed_block, trace)
+        elif scenario.deflection == "coupled":
             part = _coupled_part(prep, c1_block, seed_block, trace)
         else:
             part = _summarise(prep, c1_block, seed_block, trace)
@@ -263,7 +270,7 @@ def _run_variant(scenario, values, todo, chunk: int, shard: bool, timing: dict):
         yield part
 
 
-def _empty_part(points: int, fields: int) -> dict[str, Any]:
+def _empty_part(points: int, fields: int, links: int | None = None) -> dict[str, Any]:
     """The per-member fields of a sweep with no members (every member was skipped)."""
     floats = ("c1", "ga_error_sum", "ga_dj_sum", "ga_fitness_sum", "ga_max_error")
     part: dict[str, Any] = {f: np.zeros((0,)) for f in floats}
@@ -274,14 +281,17 @@ def _empty_part(points: int, fields: int) -> dict[str, Any]:
         total_joint_displacement=np.zeros((0,)),
         branch=(),
         branch_flips=np.zeros((0,), np.int64),
-        theta=np.zeros((0, points, 2)),
+        theta=np.zeros((0, points, links or 2)),
         grid_values=np.zeros((0, fields)),
     )
+    if links is not None:  # a chain of links (:mod:`.chain_sweep`)
+        part["oracle_total_joint_displacement"] = np.zeros((0,))
     return part
 
 
 def _result(scenario, parts, timing: dict, grid: Mapping) -> SweepResult:
-    parts = parts or [_empty_part(scenario.path.points, len(grid))]
+    links = scenario.arm.n if isinstance(scenario.arm, Chain) else None
+    parts = parts or [_empty_part(scenario.path.points, len(grid), links)]
     merged = {}
     for key in parts[0]:
         if key == "branch":

@@ -2,7 +2,9 @@
 
 ``paper-line``, ``paper-circle``, ``paper-obstacle-1``, ``paper-obstacle-2`` are the paper's, with
 its planner settings; ``fast-line``, ``fast-circle``, ``fast-obstacle`` move the paper's arm along
-the same paths fast enough that the link's bending matters, and plan under the coupled model.
+the same paths fast enough that the link's bending matters, and plan under the coupled model;
+``three-link-line``, ``three-link-obstacle-1``, ``three-link-obstacle-2``, ``four-link-line`` plan
+the paper's line and obstacle cases on redundant chains of links (issue 12).
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import math
 
 from flexgps.geometry import obstacles
 from flexgps.optim import ga
+from flexgps.physics.chain import Chain, Link
 from flexgps.planning.options import DynamicsOptions, PlannerOptions
 from flexgps.planning.scenarios import PathSpec, Scenario
 
@@ -124,7 +127,67 @@ def _fast_builtins() -> dict[str, Scenario]:
     }
 
 
-BUILTIN = {**_builtins(), **_fast_builtins()}
+#: The redundant cases (issue 12, DESIGN §10): the paper's arm with its rigid link 1 split into
+#: two rigid links of 0.25 m (three links), and also its flexible link 2 split into two flexible
+#: links of 0.375 m (four links), the paper's EI = 2.4507 N·m² and ρ = 0.5 kg/m. The same reach
+#: (1.25 m), the same flexible beam and the same paths and planner make them comparable with the
+#: paper's cases; the extra joints are the self-motion that C2·Dj chooses along.
+_PAPER_BEAM = {"EI": 2.4507, "rho": 0.5}
+THREE_LINK = Chain((Link(0.25), Link(0.25), Link(0.75, **_PAPER_BEAM)))
+FOUR_LINK = Chain((Link(0.25), Link(0.25), Link(0.375, **_PAPER_BEAM), Link(0.375, **_PAPER_BEAM)))
+
+#: θ0 of the redundant cases, deg: the arm starts on the path. The paper's θ0 is not its paths'
+#: start; with a self-motion that matters: measured on three-link-line with θ0 = (60°, 0, 90°) and
+#: C1 = 0.3, the GA's best stays 0.88 m off the first point (moving there costs more Dj than the
+#: error saves) and that one step is 87 % of the minimum-displacement chain's ΣDj. These are the
+#: minimum-displacement IK from the paper's configuration (θ2 = 0 inserted) to the start point at
+#: t = 0 (tip-load deflection), rounded to 0.01°: the tip starts ≤ 5e-5 m from the path (tested).
+_START_DEG = {
+    "three-link-line": (28.73, -27.2, 61.53),
+    "three-link-obstacle": (84.95, 15.08, -84.95),
+    "four-link-line": (28.62, -26.34, 64.88, -12.15),
+}
+
+
+def _redundant(name, arm, path, start, obstacle_list=(), description=""):
+    return Scenario(
+        name=name,
+        path=path,
+        theta0=tuple(math.radians(a) for a in _START_DEG[start]),
+        arm=arm,
+        obstacles=tuple(obstacle_list),
+        planner=PAPER_PLANNER,
+        description=description,
+    )
+
+
+def _redundant_builtins() -> dict[str, Scenario]:
+    line = PathSpec(kind="line", start=(0.8, 0.8), end=(0.3, 0.3))
+    obstacle_line = PathSpec(kind="line", start=(0.7, 0.7), end=(0.3, 0.3))
+    paper = _builtins()
+    return {
+        "three-link-line": _redundant(
+            "three-link-line", THREE_LINK, line, "three-link-line",
+            description="paper-line on three links (0.25 + 0.25 m rigid, 0.75 m flexible).",
+        ),
+        "three-link-obstacle-1": _redundant(
+            "three-link-obstacle-1", THREE_LINK, obstacle_line, "three-link-obstacle",
+            paper["paper-obstacle-1"].obstacles,
+            description="paper-obstacle-1 on three links (0.25 + 0.25 m rigid, 0.75 m flexible).",
+        ),
+        "three-link-obstacle-2": _redundant(
+            "three-link-obstacle-2", THREE_LINK, obstacle_line, "three-link-obstacle",
+            paper["paper-obstacle-2"].obstacles,
+            description="paper-obstacle-2 on three links (0.25 + 0.25 m rigid, 0.75 m flexible).",
+        ),
+        "four-link-line": _redundant(
+            "four-link-line", FOUR_LINK, line, "four-link-line",
+            description="paper-line on four links (0.25 + 0.25 m rigid, 0.375 + 0.375 m flexible).",
+        ),
+    }
+
+
+BUILTIN = {**_builtins(), **_fast_builtins(), **_redundant_builtins()}
 
 
 def builtin_names() -> tuple[str, ...]:
@@ -132,4 +195,4 @@ def builtin_names() -> tuple[str, ...]:
     return tuple(BUILTIN)
 
 
-__all__ = ["BUILTIN", "FAST_DYNAMICS", "PAPER_PLANNER", "builtin_names"]
+__all__ = ["BUILTIN", "FAST_DYNAMICS", "FOUR_LINK", "PAPER_PLANNER", "THREE_LINK", "builtin_names"]

@@ -10,6 +10,8 @@ from flexgps.optim import ga, least_squares
 from flexgps.optim import pattern_search as ps
 
 METHODS = ("sequential", "whole-path")
+#: The chain planner's pattern-search objectives (:mod:`flexgps.planning.chain_core`).
+REFINEMENTS = ("anchored", "displacement", "fitness", "paper")
 WINDOWS = ("relative", "absolute")
 
 
@@ -34,6 +36,13 @@ class PlannerOptions:
         only. 1 is MATLAB's HybridFcn (the GA's best only).
       inversion: the coupled planner's Levenberg–Marquardt options
         (:class:`flexgps.optim.least_squares.LMOptions`; used with ``deflection = "coupled"``).
+      refinement: what the pattern search minimises on a chain of links (``flexgps.Arm(links=…)``
+        other than the paper's pair; :mod:`flexgps.planning.chain_core`): 'anchored' (default:
+        Ee + μ‖θ − θ_GA‖², removes the error and keeps the GA's choice along the self-motion,
+        so the final ΣDj follows C1), 'displacement' (Ee + μ‖θ − θ_{k−1}‖²), 'fitness' (the GA's
+        C1·Ee + C2·Dj) or 'paper' (Ee alone: the paper's hybrid, which erases the GA's choice on
+        a redundant arm). The two-link arm's pattern search is always the paper's (Ee): with no
+        self-motion every choice gives the same plan.
     """
 
     method: str = "sequential"
@@ -43,12 +52,17 @@ class PlannerOptions:
     hybrid: bool = True
     ps_starts: int = 4
     inversion: least_squares.LMOptions = dataclasses.field(default_factory=least_squares.LMOptions)
+    refinement: str = "anchored"
 
     def __post_init__(self):
         if self.method not in METHODS:
             raise ValueError(f"planner method must be one of {METHODS}, got {self.method!r}")
         if self.window not in WINDOWS:
             raise ValueError(f"planner window must be one of {WINDOWS}, got {self.window!r}")
+        if self.refinement not in REFINEMENTS:
+            raise ValueError(
+                f"planner refinement must be one of {REFINEMENTS}, got {self.refinement!r}"
+            )
         if not isinstance(self.ga, ga.GAOptions):
             raise TypeError(
                 f"planner ga must be a flexgps.ga.GAOptions, got {type(self.ga).__name__}"

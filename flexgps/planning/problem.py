@@ -46,6 +46,17 @@ class Problem(NamedTuple):
     ga_params: ga.GAParams  # numeric GA hyper-parameters
 
 
+def endpoint_messages(scenario: Scenario, avoidance) -> list[str]:
+    """One line per path endpoint inside an obstacle (endpoints are given, never moved)."""
+    if avoidance is None:
+        return []
+    return [
+        f"the path {which} lies inside obstacle {index} "
+        f"({type(scenario.obstacles[index]).__name__}); endpoints are never moved"
+        for which, index in avoidance.endpoint_inside
+    ]
+
+
 def prepare(scenario: Scenario | str) -> Prepared:
     """Build the path, push it out of obstacles, compute w(L2, t_k) and check reachability.
 
@@ -58,13 +69,7 @@ def prepare(scenario: Scenario | str) -> Prepared:
     if not isinstance(scenario, Scenario):
         raise TypeError(f"expected a Scenario or a scenario name, got {type(scenario).__name__}")
     path, avoidance = build_path(scenario)
-    messages: list[str] = []
-    if avoidance is not None:
-        for which, index in avoidance.endpoint_inside:
-            messages.append(
-                f"the path {which} lies inside obstacle {index} "
-                f"({type(scenario.obstacles[index]).__name__}); endpoints are never moved"
-            )
+    messages = endpoint_messages(scenario, avoidance)
     arm = scenario.arm
     defl = deflection.make_deflection(
         arm,

@@ -10,6 +10,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from flexgps.plotting._arm import plot_configuration
+from flexgps.plotting._chain import is_chain_plan, plot_chain_configuration, plot_chain_joint_angles
 from flexgps.plotting._common import _SIZES
 from flexgps.plotting._dynamics import plot_dynamics
 from flexgps.plotting._series import plot_convergence, plot_joint_angles, plot_tracking_error
@@ -89,9 +90,22 @@ def save_plan_figures(
 
     Returns:
       ``{"configuration": Path, "joint_angles": Path, "tracking_error": Path,
-      "convergence": Path, "dynamics": Path}``.
+      "convergence": Path, "dynamics": Path}``; for a chain of links
+      (:class:`~flexgps.planning.chain_plan.ChainPlan`) the first four, drawn by
+      :func:`~flexgps.plotting._chain.plot_chain_configuration` and
+      :func:`~flexgps.plotting._chain.plot_chain_joint_angles`.
     """
     out = Path(out_dir)
+    if is_chain_plan(plan):  # a chain of links: every link drawn; no coupled judge yet
+        drawers = {
+            "configuration": lambda ax: plot_chain_configuration(
+                plan, ax, instants, exaggeration=exaggeration
+            ),
+            "joint_angles": lambda ax: plot_chain_joint_angles(plan, ax),
+            "tracking_error": lambda ax: plot_tracking_error(plan, ax),
+            "convergence": lambda ax: plot_convergence(plan, ax),
+        }
+        return _write(drawers, out, dpi)
     drawers = {
         "configuration": lambda ax: plot_configuration(
             plan, ax, instants, exaggeration=exaggeration
@@ -101,10 +115,14 @@ def save_plan_figures(
         "convergence": lambda ax: plot_convergence(plan, ax),
         "dynamics": lambda axes: plot_dynamics(plan, simulation, axes=axes),
     }
+    return _write(drawers, out, dpi)
+
+
+def _write(drawers: dict, out: Path, dpi: float) -> dict[str, Path]:
     # Draw everything first, so bad arguments fail before any file is written (the dynamics
     # figure, which may simulate, last).
     figures = {}
-    for name in FIGURES:
+    for name in (f for f in FIGURES if f in drawers):
         fig, ax = _new_figure(_SIZES[name], rows=3 if name == "dynamics" else 1)
         drawers[name](ax)
         figures[name] = fig

@@ -1,0 +1,207 @@
+"""The compiled core of the planner for chains of n links: GA + refinement per path point.
+
+Per point k (DESIGN §4 and §10; the paper's references [1, 2] for redundant arms): a GA over the n
+joint angles on F = C1·Ee + C2·Dj (paper eqs. 12–14) in the box θ_{k−1} ± π, then a compass-poll
+pattern search from the GA's best, kept only if it lowers Ee (MATLAB's ``HybridFcn``). The loop
+over points is one ``lax.scan``, as in :mod:`flexgps.planning._core` (the two-link core, which the
+paper's arm keeps).
+
+With n > 2 joints the arm has a self-motion at every point, and the pattern search's objective
+decides whether the GA's choice along it survives (:data:`REFINEMENTS`):
+
+* ``"anchored"`` (default): Ee(θ) + μ‖θ − θ_GA‖². Ee is a norm, so this is an exact penalty: for
+  μ below σ_min(J)/(2‖θ* − θ_GA‖) its minimiser tracks exactly (Ee = 0) and is the point of the
+  self-motion manifold nearest the GA's best — the error is removed, the GA's choice (what C1 and
+  C2 did) is kept. μ = :data:`ANCHOR_WEIGHT` m/rad²; a MATLAB-size first poll of 1 rad then costs
+  μ·1 rad² = 1 m, so the polls no longer jump along the self-motion.
+* ``"fitness"``: the GA's own objective C1·Ee + C2·Dj: refines towards the objective's minimiser,
+  the locally minimum-displacement solution wherever C1 is large enough that exact tracking is
+  optimal (for small C1 the refinement stops short of the path: the weights' real trade-off).
+* ``"paper"``: Ee alone, the paper's literal hybrid: its polls move freely along the self-motion
+  and erase the GA's choice (DESIGN §10, measured there: ΣDj 3.8–5.2 rad² against 0.82).
+
+:func:`chain_plan_arrays` is pure and takes only a key, a :class:`ChainProblem` pytree and static
+options, so a sweep vmaps it over keys and weights.
+"""
+
+from __future__ import annotations
+
+import collections
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from flexgps.optim import ga
+from flexgps.optim import pattern_search as ps
+from flexgps.physics import chain_kinematics as ck
+from flexgps.planning._core import PointTrace, _window
+from flexgps.planning.fitness import nan_to_inf
+from flexgps.planning.options import REFINEMENTS, PlannerOptions
+
+__all__ = [
+    "ANCHOR_WEIGHT",
+    "REFINEMENTS",
+    "ChainProblem",
+    "chain_plan_arrays",
+    "joint_displacement",
+    "point_fitness",
+    "tracking_error",
+]
+
+#: μ of the ``"anchored"`` refinement, m/rad². Exact tracking needs 2μ‖θ* − θ_GA‖ < σ_min(J):
+#: with the GA's best within ~0.01 rad of the manifold and σ_min ~ 0.1 m/rad away from
+#: singularities, μ = 1 keeps a factor of 5.
+ANCHOR_WEIGHT = 1.0
+#: Above this error of a start (m) its μ shrinks as ANCHOR_ERROR/Ee: a start Ee off the path is
+#: ~Ee/σ rad from it, so 2μ‖θ* − θ_start‖ stays ~2·ANCHOR_WEIGHT·ANCHOR_ERROR/σ whatever Ee
+#: (measured: with the paper's θ0 off the path start, C1 = 0.3 leaves the GA's best 0.88 m off
+#: the first point, where μ = 1 stopped 18 mm short).
+ANCHOR_ERROR = 0.01
+
+#: How often :func:`chain_plan_arrays` has been traced, per options.
+TRACES: collections.Counter = collections.Counter()
+
+
+class ChainProblem(NamedTuple):
+    """The numeric inputs of :func:`chain_plan_arrays` (a pytree; vmap over any leaf).
+
+    N path points, n links.
+    """
+
+    targets: jax.Array  # (N, 2) m, desired tip positions p_k
+    end_w: jax.Array  # (N, n) m, every link's end deflection w_j(L_j, t_k)
+    end_slope: jax.Array  # (N, n) rad, every link's end slope w_j'(L_j, t_k)
+    theta0: jax.Array  # (n,) rad, the "previous" angles of point 0
+    c1: jax.Array  # () weight of Ee (C2 = 1 − C1), paper eq. 12
+    lengths: jax.Array  # (n,) m
+    anchor: jax.Array  # () m/rad², μ of the anchored refinement
+    ga_params: ga.GAParams
+
+
+def tracking_error(theta, target, end_w, end_slope, lengths) -> jax.Array:
+    """Ee = ‖p(θ; w_k, s_k) − p_k‖, m (eq. 13 for one point), for ``theta`` of shape (..., n)."""
+    tip = ck.tip_position(theta, lengths, end_w, end_slope)
+    d = tip - jnp.broadcast_to(target, tip.shape)
+    return nan_to_inf(jnp.sqrt(jnp.sum(d * d, axis=-1)))
+
+
+def joint_displacement(theta, theta_prev) -> jax.Array:
+    """Dj = ‖θ − θ_{k−1}‖², rad² (eq. 14 for one step), over the last axis."""
+    d = theta - jnp.broadcast_to(theta_prev, theta.shape)
+    return nan_to_inf(jnp.sum(d * d, axis=-1))
+
+
+def point_fitness(theta, target, theta_prev, end_w, end_slope, c1, lengths) -> jax.Array:
+    """F = C1·Ee + (1 − C1)·Dj at one path point (eq. 12), ``theta`` (..., n) -> (...)."""
+    ee = tracking_error(theta, target, end_w, end_slope, lengths)
+    return nan_to_inf(c1 * ee + (1 - c1) * joint_displacement(theta, theta_prev))
+
+
+def _ps_window(x, options: PlannerOptions):
+    if options.window == "relative":
+        return x - jnp.pi, x + jnp.pi
+    half = jnp.full_like(x, jnp.pi)
+    return -half, half
+
+
+def _refine(objective, fitness, res, options: PlannerOptions, refinement: str):
+    """Pattern searches from the GA's best and its next ``ps_starts − 1`` elites (vmapped).
+
+    ``objective(x0)`` gives each start its batched objective (the anchor is the start itself);
+    the starts' results compete on the GA's fitness F (what the user weighted), the GA's best
+    first on ties; ``evaluations`` counts every start's.
+    """
+    k = options.ps_starts
+    order = jnp.argsort(res.scores)
+    starts = jnp.concatenate([res.x[None], res.population[order[: k - 1]]], axis=0)
+
+    def one(x0):
+        lo, hi = _ps_window(x0, options)
+        return ps.run(objective(x0), x0, lo, hi, options.pattern_search)
+
+    runs = jax.vmap(one)(starts)
+    score = fitness(runs.x)
+    best = jnp.argmin(score)
+    chosen = jax.tree_util.tree_map(lambda a: a[best], runs)
+    return chosen._replace(evaluations=jnp.sum(runs.evaluations).astype(chosen.evaluations.dtype))
+
+
+def _sequential(key, problem: ChainProblem, options: PlannerOptions, refinement: str):
+    targets, end_w, end_slope, theta0, c1, lengths, anchor, ga_params = problem
+    keys = jax.random.split(key, targets.shape[0])
+
+    def body(prev, inputs):
+        k_key, target, w, s = inputs
+        lower, upper = _window(prev, options)
+
+        def f_ga(x):
+            return point_fitness(x, target, prev, w, s, c1, lengths)
+
+        def ee(x):
+            return tracking_error(x, target, w, s, lengths)
+
+        def objective(x0):
+            if refinement == "paper":
+                return ee
+            if refinement == "fitness":
+                return f_ga
+            if refinement == "displacement":
+                return lambda x: ee(x) + anchor * joint_displacement(x, prev)
+            mu = anchor * jnp.minimum(1.0, ANCHOR_ERROR / jnp.maximum(ee(x0), ANCHOR_ERROR))
+            return lambda x: ee(x) + mu * joint_displacement(x, x0)
+
+        res = ga.run(k_key, f_ga, lower, upper, options.ga, ga_params)
+        ga_err = ee(res.x)
+        if options.hybrid:
+            pres = _refine(objective, f_ga, res, options, refinement)
+            err = ee(pres.x)
+            improved = err < ga_err
+            theta = jnp.where(improved, pres.x, res.x)
+            ps_err = jnp.where(improved, err, ga_err)
+            ps_stats = (pres.iterations, pres.evaluations, pres.exit_reason)
+        else:
+            improved = jnp.asarray(False)
+            theta, ps_err = res.x, ga_err
+            zero = jnp.asarray(0, jnp.int32)
+            ps_stats = (zero, zero, jnp.asarray(ps.NOT_RUN, jnp.int32))
+        trace = PointTrace(
+            theta=theta,
+            ga_theta=res.x,
+            ga_error=ga_err,
+            ga_dj=joint_displacement(res.x, prev),
+            ga_fitness=res.f,
+            ga_history_best=res.history.best,
+            ga_history_mean=res.history.mean,
+            ga_generations=res.generations,
+            ga_exit=res.exit_reason,
+            ps_error=ps_err,
+            ps_iterations=ps_stats[0],
+            ps_evaluations=ps_stats[1],
+            ps_exit=ps_stats[2],
+            ps_improved=improved,
+        )
+        return theta, trace
+
+    _, trace = jax.lax.scan(body, theta0, (keys, targets, end_w, end_slope))
+    return trace
+
+
+def chain_plan_arrays(key, problem: ChainProblem, options: PlannerOptions) -> PointTrace:
+    """The compiled core of the chain planner: pure, traceable, vmappable over key and problem.
+
+    Args:
+      key: PRNG key; point k uses the k-th of ``jax.random.split(key, N)``.
+      problem: :class:`ChainProblem`.
+      options: :class:`PlannerOptions` (static; ``method`` must be 'sequential'; its
+        ``refinement`` picks the pattern search's objective, :data:`REFINEMENTS`).
+
+    Returns:
+      :class:`~flexgps.planning._core.PointTrace` with leading axis N; angles (N, n).
+    """
+    if options.method != "sequential":
+        raise ValueError(
+            f"the chain planner is sequential (per point); got method {options.method!r}"
+        )
+    TRACES[options] += 1
+    return _sequential(key, problem, options, options.refinement)

@@ -1,0 +1,255 @@
+"""``plan`` for a chain of links: the compiled chain planner's result and how it is judged.
+
+The chain's counterpart of :mod:`flexgps.planning._plan` (DESIGN §10): one compiled call plans
+the path (:mod:`.chain_core`), then the host measures the plan against the minimum-displacement
+oracle (:mod:`flexgps.physics.chain_ik`) point by point and along the path, and checks every link
+against the obstacles at the samples.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any
+
+import jax
+import numpy as np
+
+from flexgps.physics import chain_deflection, chain_ik
+from flexgps.physics import chain_kinematics as ck
+from flexgps.planning import evaluate
+from flexgps.planning._plan import _counts, _ga_stage, _ps_stage
+from flexgps.planning.chain_problem import (
+    ChainPrepared,
+    chain_problem_arrays,
+    compiled_chain_plan,
+    prepare_chain,
+)
+from flexgps.planning.records import Clearance, GAStage, PatternSearchStage
+from flexgps.planning.scenarios import Scenario, link_radii
+
+__all__ = ["ChainOracle", "ChainPlan", "assemble_chain", "plan_prepared", "prepare_chain"]
+
+#: Vertices of each link's polyline in the sampled clearance (as
+#: :data:`flexgps.planning.evaluate.STATIONS` for the two-link arm's link 2).
+STATIONS = evaluate.STATIONS
+
+
+@dataclasses.dataclass(frozen=True)
+class ChainOracle:
+    """The plan against the minimum-displacement inverse kinematics (DESIGN §10), N points.
+
+    Attributes:
+      theta: (N, n) rad, the greedy oracle chain from θ0: θ*_k = argmin ‖θ − θ*_{k−1}‖² on the path.
+      dj: (N,) rad², its Dj_k; ``dj.sum()`` is the ΣDj a plan is compared with.
+      local_dj: (N,) rad², per point the least Dj that tracks p_k exactly from the *plan's own*
+        θ_{k−1} (the minimum-displacement IK started there).
+      dj_gap: (N,) rad², the plan's Dj_k − local_dj_k: ≥ 0 for a plan that tracks exactly; it
+        is what the plan's choice along the self-motion costs at that point.
+      gap: (N,) rad, ‖θ_k − θ_k^local‖, the joint-space distance to that local solution.
+      converged: (N,) bool, the local solves met their tolerance.
+    """
+
+    theta: np.ndarray
+    dj: np.ndarray
+    local_dj: np.ndarray
+    dj_gap: np.ndarray
+    gap: np.ndarray
+    converged: np.ndarray
+
+    @property
+    def total_dj(self) -> float:
+        """ΣDj of the oracle chain, rad²."""
+        return float(np.sum(self.dj))
+
+
+@dataclasses.dataclass(frozen=True)
+class ChainPlan:
+    """A planned joint trajectory of a chain of n links (N path points).
+
+    Attributes:
+      scenario, seed: what was planned. t: (N,) s; desired: (N, 2) m, after obstacle avoidance.
+      tip: (N, 2) m achieved; theta: (N, n) rad, the final joint angles.
+      end_w, end_slope: (N, n) every link's end deflection w_j(L_j, t_k) (m) and slope (rad)
+        under the planner's sampling model.
+      error: (N,) m, ‖p(θ_k, t_k) − p_k‖ (eq. 13 per point); joint_step: (N,) rad², Dj_k.
+      ga, pattern_search: the stage records (:mod:`.records`; angles (N, n)).
+      oracle: :class:`ChainOracle`; clearance: every link at the samples
+        (:class:`~.records.Clearance`, ``body`` (N, M, n)).
+      warnings: one line per thing that is not good about the plan; empty means it is good.
+      compile_time_s, run_time_s: compile time (0.0 if cached) and the compiled call's time.
+    """
+
+    scenario: Scenario
+    seed: int
+    t: np.ndarray
+    desired: np.ndarray
+    tip: np.ndarray
+    theta: np.ndarray
+    end_w: np.ndarray
+    end_slope: np.ndarray
+    error: np.ndarray
+    joint_step: np.ndarray
+    ga: GAStage
+    pattern_search: PatternSearchStage
+    oracle: ChainOracle
+    clearance: Clearance
+    warnings: tuple[str, ...]
+    compile_time_s: float
+    run_time_s: float
+    dynamics: Any = None
+
+    @property
+    def links(self) -> int:
+        """n, the chain's number of links (joints)."""
+        return int(self.theta.shape[1])
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        """Headline numbers (DESIGN §7), with the oracle's ΣDj and the plan's ratio to it."""
+        g, o, c = self.ga, self.oracle, self.clearance
+        total = float(np.sum(self.joint_step))
+        out: dict[str, Any] = {
+            "links": self.links,
+            "max_error_m": float(np.max(self.error)),
+            "mean_error_m": float(np.mean(self.error)),
+            "total_joint_displacement": total,
+            "ga_max_error_m": float(np.max(g.error)),
+            "ga_total_joint_displacement": float(np.sum(g.dj)),
+            "ga_total_fitness": float(np.sum(g.fitness)),
+            "max_end_deflection_m": float(np.max(np.abs(self.end_w))),
+            "oracle_total_joint_displacement": o.total_dj,
+            "oracle_ratio": total / o.total_dj if o.total_dj > 0 else math.inf,
+            "oracle_max_dj_gap": float(np.max(o.dj_gap)),
+            "oracle_max_gap_rad": float(np.max(o.gap)),
+            "ga_exit_reasons": _counts(g.exit),
+            "ps_exit_reasons": _counts(self.pattern_search.exit),
+            "ps_improved_points": int(np.count_nonzero(self.pattern_search.improved)),
+            "compile_time_s": self.compile_time_s,
+            "run_time_s": self.run_time_s,
+            "points": int(self.t.shape[0]),
+            "moved_points": int(np.count_nonzero(c.moved)),
+            "ok": not self.warnings,
+            "warning_count": len(self.warnings),
+        }
+        if c.path is not None:
+            inner = slice(1, -1) if self.t.shape[0] > 2 else slice(0, 0)
+            out["path_clearance_m"] = float(np.min(c.path[inner], initial=math.inf))
+            out["tip_clearance_m"] = float(np.min(c.tip[inner], initial=math.inf))
+            out["arm_clearance_m"] = float(np.min(c.arm))
+            out["arm_collision_instants"] = int(c.collisions.size)
+        return out
+
+    def trajectory_columns(self) -> dict[str, np.ndarray]:
+        """The columns of ``trajectory.csv``: t, desired and tip (x, y), θ1 … θn, every link's
+        end deflection w1 … wn (m), the error."""
+        out = {
+            "t": self.t,
+            "desired_x": self.desired[:, 0],
+            "desired_y": self.desired[:, 1],
+            "tip_x": self.tip[:, 0],
+            "tip_y": self.tip[:, 1],
+        }
+        out.update({f"theta{j + 1}": self.theta[:, j] for j in range(self.links)})
+        out.update({f"w{j + 1}": self.end_w[:, j] for j in range(self.links)})
+        out["error"] = self.error
+        return out
+
+
+def _oracle(prep: ChainPrepared, theta: np.ndarray, joint_step: np.ndarray) -> ChainOracle:
+    s = prep.scenario
+    prev = np.concatenate([np.asarray(s.theta0)[None], theta[:-1]], axis=0)
+    with jax.enable_x64(True):
+        local = chain_ik.min_displacement_ik(
+            prev, prep.targets, s.arm.lengths, prep.end_w, prep.end_slope
+        )
+        local = jax.tree_util.tree_map(np.asarray, local)
+    local_dj = np.sum((local.theta - prev) ** 2, axis=-1)
+    return ChainOracle(
+        theta=np.asarray(prep.oracle.theta, float),
+        dj=np.asarray(prep.oracle.dj, float),
+        local_dj=local_dj,
+        dj_gap=joint_step - local_dj,
+        gap=np.linalg.norm(theta - local.theta, axis=-1),
+        converged=np.asarray(local.converged, bool),
+    )
+
+
+def body_clearance(prep: ChainPrepared, theta: np.ndarray) -> np.ndarray | None:
+    """Signed distance (m) of every link to every obstacle at each sample, (N, M, n).
+
+    Each link is the polyline through :data:`STATIONS` points of its deflected curve under the
+    planner's sampling model, thickened by the scenario's ``link_radius``; obstacles are the
+    exact shapes inflated by their margins (as :func:`flexgps.planning.evaluate.body_clearance`).
+    None without obstacles.
+    """
+    s = prep.scenario
+    if not s.obstacles:
+        return None
+    lengths = s.arm.lengths
+    stations = np.linspace(0.0, 1.0, STATIONS)[None, :] * lengths[:, None]  # (n, S)
+    with jax.enable_x64(True):
+        w = chain_deflection.body_deflection(prep.deflection, stations, prep.t)
+        pts = np.asarray(ck.body_points(theta, lengths, stations, w, prep.end_slope))
+    parts = tuple(pts[:, j] for j in range(lengths.shape[0]))
+    return evaluate.body_distances(evaluate.exact_shapes(s.obstacles), link_radii(s), parts)
+
+
+def _clearance(prep: ChainPrepared, tip: np.ndarray, theta: np.ndarray) -> Clearance:
+    s, avoid = prep.scenario, prep.avoidance
+    body = body_clearance(prep, theta)
+    arm = None if body is None else body.min(axis=(1, 2))
+    return Clearance(
+        moved=np.zeros(prep.t.shape, bool) if avoid is None else np.asarray(avoid.moved),
+        path=evaluate.clearance(s.obstacles, prep.targets),
+        tip=evaluate.clearance(s.obstacles, tip),
+        arm=arm,
+        collisions=evaluate.collision_instants(arm),
+        body=body,
+    )
+
+
+def assemble_chain(prep: ChainPrepared, seed: int, trace, compile_s: float,
+                   run_s: float) -> ChainPlan:
+    """Turn the compiled chain planner's per-point trace into a :class:`ChainPlan` (host side)."""
+    s = prep.scenario
+    tr = jax.tree_util.tree_map(np.asarray, trace)
+    theta = tr.theta.astype(float)
+    lengths = s.arm.lengths
+    with jax.enable_x64(True):
+        tip = np.asarray(ck.tip_position(theta, lengths, prep.end_w, prep.end_slope))
+    error = np.linalg.norm(tip - prep.targets, axis=-1)
+    prev = np.concatenate([np.asarray(s.theta0)[None], theta[:-1]], axis=0)
+    joint_step = np.sum((theta - prev) ** 2, axis=-1)
+    oracle = _oracle(prep, theta, joint_step)
+    clear = _clearance(prep, tip, theta)
+    ps_stage = _ps_stage(tr)
+    threshold = evaluate.error_threshold(s.planner.pattern_search.mesh_tolerance, s.arm.reach, 0)
+    messages = list(prep.warnings)
+    messages += evaluate.diagnose(
+        prep.t, error, ps_stage.exit, 0, threshold=threshold, hybrid=s.planner.hybrid
+    )
+    if clear.collisions.size:
+        first = clear.collisions[0]
+        messages.append(
+            f"the arm's links enter an obstacle at {clear.collisions.size} interior sample(s), "
+            f"first t = {prep.t[first]:g} s (depth {-clear.arm[first]:.3g} m); the planner keeps "
+            "only the tip out of obstacles"
+        )
+    return ChainPlan(
+        scenario=s, seed=int(seed), t=prep.t, desired=prep.targets, tip=tip, theta=theta,
+        end_w=prep.end_w, end_slope=prep.end_slope, error=error, joint_step=joint_step,
+        ga=_ga_stage(tr), pattern_search=ps_stage, oracle=oracle, clearance=clear,
+        warnings=tuple(messages), compile_time_s=float(compile_s), run_time_s=float(run_s),
+    )
+
+
+def plan_prepared(prep: ChainPrepared, seed: int) -> ChainPlan:
+    """Plan a prepared chain scenario (``flexgps.plan`` dispatches here; checked input)."""
+    key, problem = jax.random.PRNGKey(seed), chain_problem_arrays(prep)
+    compiled, compile_s = compiled_chain_plan(key, problem, prep.scenario.planner)
+    t0 = time.perf_counter()
+    trace = jax.block_until_ready(compiled(key, problem))
+    run_s = time.perf_counter() - t0
+    return assemble_chain(prep, seed, trace, compile_s, run_s)
