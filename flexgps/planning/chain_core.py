@@ -58,6 +58,9 @@ ANCHOR_WEIGHT = 1.0
 #: (measured: with the paper's θ0 off the path start, C1 = 0.3 leaves the GA's best 0.88 m off
 #: the first point, where μ = 1 stopped 18 mm short).
 ANCHOR_ERROR = 0.01
+#: The floor of the error (m) below which a refined point "tracks" (as
+#: :data:`flexgps.planning.evaluate.ERROR_FLOOR_M`, the plans' warning threshold).
+TRACKED_M = 1e-4
 
 #: How often :func:`chain_plan_arrays` has been traced, per options.
 TRACES: collections.Counter = collections.Counter()
@@ -105,23 +108,31 @@ def _ps_window(x, options: PlannerOptions):
     return -half, half
 
 
-def _refine(objective, fitness, res, options: PlannerOptions, refinement: str):
+def _refine(objective, fitness, ee, res, options: PlannerOptions, refinement: str, e_tol):
     """Pattern searches from the GA's best and its next ``ps_starts − 1`` elites (vmapped).
 
-    ``objective(x0)`` gives each start its batched objective (the anchor is the start itself);
-    the starts' results compete on the GA's fitness F (what the user weighted), the GA's best
-    first on ties; ``evaluations`` counts every start's.
+    ``objective(x0, plain)`` gives each start its batched objective (the anchor is the start
+    itself; ``plain`` asks for Ee alone). The refinements that must track exactly ('anchored',
+    'displacement') add one plain Ee search from the GA's best, a fallback: the results that
+    track (Ee ≤ ``e_tol``) compete on the GA's fitness F (what the user weighted), the GA's
+    best first on ties; if none does, the lowest Ee wins. ``evaluations`` counts every start's.
     """
     k = options.ps_starts
     order = jnp.argsort(res.scores)
     starts = jnp.concatenate([res.x[None], res.population[order[: k - 1]]], axis=0)
+    plain = jnp.zeros((k,), bool)
+    if refinement in ("anchored", "displacement"):
+        starts = jnp.concatenate([starts, res.x[None]], axis=0)
+        plain = jnp.concatenate([plain, jnp.ones((1,), bool)])
 
-    def one(x0):
+    def one(x0, flag):
         lo, hi = _ps_window(x0, options)
-        return ps.run(objective(x0), x0, lo, hi, options.pattern_search)
+        return ps.run(objective(x0, flag), x0, lo, hi, options.pattern_search)
 
-    runs = jax.vmap(one)(starts)
-    score = fitness(runs.x)
+    runs = jax.vmap(one)(starts, plain)
+    errors = ee(runs.x)
+    tracked = errors <= e_tol
+    score = jnp.where(jnp.any(tracked), jnp.where(tracked, fitness(runs.x), jnp.inf), errors)
     best = jnp.argmin(score)
     chosen = jax.tree_util.tree_map(lambda a: a[best], runs)
     return chosen._replace(evaluations=jnp.sum(runs.evaluations).astype(chosen.evaluations.dtype))
@@ -130,6 +141,8 @@ def _refine(objective, fitness, res, options: PlannerOptions, refinement: str):
 def _sequential(key, problem: ChainProblem, options: PlannerOptions, refinement: str):
     targets, end_w, end_slope, theta0, c1, lengths, anchor, ga_params = problem
     keys = jax.random.split(key, targets.shape[0])
+    # "Tracks" for the fallback: the plan's warning threshold (evaluate.error_threshold).
+    e_tol = jnp.maximum(TRACKED_M, 100.0 * options.pattern_search.mesh_tolerance * jnp.sum(lengths))
 
     def body(prev, inputs):
         k_key, target, w, s = inputs
@@ -141,20 +154,22 @@ def _sequential(key, problem: ChainProblem, options: PlannerOptions, refinement:
         def ee(x):
             return tracking_error(x, target, w, s, lengths)
 
-        def objective(x0):
+        def objective(x0, plain):
             if refinement == "paper":
                 return ee
             if refinement == "fitness":
                 return f_ga
             if refinement == "displacement":
-                return lambda x: ee(x) + anchor * joint_displacement(x, prev)
+                mu = jnp.where(plain, 0.0, anchor)
+                return lambda x: ee(x) + mu * joint_displacement(x, prev)
             mu = anchor * jnp.minimum(1.0, ANCHOR_ERROR / jnp.maximum(ee(x0), ANCHOR_ERROR))
+            mu = jnp.where(plain, 0.0, mu)
             return lambda x: ee(x) + mu * joint_displacement(x, x0)
 
         res = ga.run(k_key, f_ga, lower, upper, options.ga, ga_params)
         ga_err = ee(res.x)
         if options.hybrid:
-            pres = _refine(objective, f_ga, res, options, refinement)
+            pres = _refine(objective, f_ga, ee, res, options, refinement, e_tol)
             err = ee(pres.x)
             improved = err < ga_err
             theta = jnp.where(improved, pres.x, res.x)
