@@ -47,6 +47,34 @@ class PointTrace(NamedTuple):
     ps_improved: jax.Array  # (n,) bool: the PS result was kept
 
 
+def point_trace(res, ga_err, ga_dj, pres=None, ps_err=None, improved=None) -> PointTrace:
+    """One point's :class:`PointTrace` from the GA's result ``res`` and, with the hybrid stage,
+    the pattern search's ``pres`` (kept where ``improved``; its error ``ps_err``)."""
+    if pres is None:
+        zero = jnp.asarray(0, jnp.int32)
+        theta, ps_err, improved = res.x, ga_err, jnp.asarray(False)
+        ps_stats = (zero, zero, jnp.asarray(ps.NOT_RUN, jnp.int32))
+    else:
+        theta = jnp.where(improved, pres.x, res.x)
+        ps_stats = (pres.iterations, pres.evaluations, pres.exit_reason)
+    return PointTrace(
+        theta=theta,
+        ga_theta=res.x,
+        ga_error=ga_err,
+        ga_dj=ga_dj,
+        ga_fitness=res.f,
+        ga_history_best=res.history.best,
+        ga_history_mean=res.history.mean,
+        ga_generations=res.generations,
+        ga_exit=res.exit_reason,
+        ps_error=ps_err,
+        ps_iterations=ps_stats[0],
+        ps_evaluations=ps_stats[1],
+        ps_exit=ps_stats[2],
+        ps_improved=improved,
+    )
+
+
 def _window(center, options: PlannerOptions):
     if options.window == "relative":
         return center - jnp.pi, center + jnp.pi
@@ -109,30 +137,11 @@ def _sequential(key, problem: Problem, options: PlannerOptions) -> PointTrace:
         if options.hybrid:
             pres = _refine(f_ps, res, lower, upper, options)
             improved = pres.f < ga_err
-            theta = jnp.where(improved, pres.x, res.x)
-            ps_err = jnp.where(improved, pres.f, ga_err)
-            ps_stats = (pres.iterations, pres.evaluations, pres.exit_reason)
+            trace = point_trace(res, ga_err, fit.joint_displacement(res.x, prev), pres,
+                                jnp.where(improved, pres.f, ga_err), improved)
         else:
-            improved = jnp.asarray(False)
-            theta, ps_err = res.x, ga_err
-            zero = jnp.asarray(0, jnp.int32)
-            ps_stats = (zero, zero, jnp.asarray(ps.NOT_RUN, jnp.int32))
-        trace = PointTrace(
-            theta=theta,
-            ga_theta=res.x,
-            ga_error=ga_err,
-            ga_dj=fit.joint_displacement(res.x, prev),
-            ga_fitness=res.f,
-            ga_history_best=res.history.best,
-            ga_history_mean=res.history.mean,
-            ga_generations=res.generations,
-            ga_exit=res.exit_reason,
-            ps_error=ps_err,
-            ps_iterations=ps_stats[0],
-            ps_evaluations=ps_stats[1],
-            ps_exit=ps_stats[2],
-            ps_improved=improved,
-        )
+            trace = point_trace(res, ga_err, fit.joint_displacement(res.x, prev))
+        theta = trace.theta
         return theta, trace
 
     _, trace = jax.lax.scan(body, theta0, (keys, targets, w_tips))

@@ -109,37 +109,17 @@ class Plan:
     @property
     def summary(self) -> dict[str, Any]:
         """Headline numbers (DESIGN §7)."""
-        g, c = self.ga, self.clearance
-        out: dict[str, Any] = {
-            "max_error_m": float(np.max(self.error)),
-            "mean_error_m": float(np.mean(self.error)),
-            "total_joint_displacement": float(np.sum(self.joint_step)),
-            "ga_max_error_m": float(np.max(g.error)),
-            "ga_total_joint_displacement": float(np.sum(g.dj)),
-            "ga_total_fitness": float(np.sum(g.fitness)),
+        return summary(self, {
             "max_tip_deflection_m": float(np.max(np.abs(self.w_tip))),
             "coupled_max_error_m": self.dynamics.max_error_m,
             "residual_vibration_m": self.dynamics.residual_vibration_m,
             "oracle_max_gap_rad": float(np.max(self.oracle.gap)),
             "oracle_branch": evaluate.branch_label(self.oracle.branch),
             "oracle_branch_flips": self.oracle.flips,
-            "ga_exit_reasons": _counts(g.exit),
-            "ps_exit_reasons": _counts(self.pattern_search.exit),
-            "ps_improved_points": int(np.count_nonzero(self.pattern_search.improved)),
-            "compile_time_s": self.compile_time_s,
-            "run_time_s": self.run_time_s,
-            "points": int(self.t.shape[0]),
-            "moved_points": int(np.count_nonzero(c.moved)),
-            "ok": not self.warnings,
-            "warning_count": len(self.warnings),
-        }
-        if c.path is not None:
-            interior = slice(1, -1)
-            has_interior = self.t.shape[0] > 2
-            out["path_clearance_m"] = float(np.min(c.path[interior])) if has_interior else math.inf
-            out["tip_clearance_m"] = float(np.min(c.tip[interior])) if has_interior else math.inf
-            out["arm_clearance_m"] = float(np.min(c.arm))
-            out["arm_collision_instants"] = int(c.collisions.size)
+        }) | self._fine_clearance()
+
+    def _fine_clearance(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
         fine = self.dynamics.clearance
         if fine is not None:  # the judge's fine grid, motion and settle, per obstacle
             out["fine_tip_clearance_m"] = min(fine.tip_m)
@@ -173,6 +153,39 @@ class Plan:
             "w_tip": self.w_tip,
             "error": self.error,
         }
+
+
+def summary(plan, middle: dict[str, Any]) -> dict[str, Any]:
+    """A plan's headline numbers (DESIGN §7): errors, ΣDj and the GA stage's, then ``middle``
+    (the arm's own: deflection, oracle, ...), the stages' exits, times, and the clearance at
+    the samples. Shared by :class:`Plan` and the chain's ``ChainPlan``."""
+    g, c = plan.ga, plan.clearance
+    out: dict[str, Any] = {
+        "max_error_m": float(np.max(plan.error)),
+        "mean_error_m": float(np.mean(plan.error)),
+        "total_joint_displacement": float(np.sum(plan.joint_step)),
+        "ga_max_error_m": float(np.max(g.error)),
+        "ga_total_joint_displacement": float(np.sum(g.dj)),
+        "ga_total_fitness": float(np.sum(g.fitness)),
+        **middle,
+        "ga_exit_reasons": _counts(g.exit),
+        "ps_exit_reasons": _counts(plan.pattern_search.exit),
+        "ps_improved_points": int(np.count_nonzero(plan.pattern_search.improved)),
+        "compile_time_s": plan.compile_time_s,
+        "run_time_s": plan.run_time_s,
+        "points": int(plan.t.shape[0]),
+        "moved_points": int(np.count_nonzero(c.moved)),
+        "ok": not plan.warnings,
+        "warning_count": len(plan.warnings),
+    }
+    if c.path is not None:
+        interior = slice(1, -1)
+        has_interior = plan.t.shape[0] > 2
+        out["path_clearance_m"] = float(np.min(c.path[interior])) if has_interior else math.inf
+        out["tip_clearance_m"] = float(np.min(c.tip[interior])) if has_interior else math.inf
+        out["arm_clearance_m"] = float(np.min(c.arm))
+        out["arm_collision_instants"] = int(c.collisions.size)
+    return out
 
 
 def _counts(labels) -> dict[str, int]:

@@ -35,7 +35,7 @@ import jax.numpy as jnp
 from flexgps.optim import ga
 from flexgps.optim import pattern_search as ps
 from flexgps.physics import chain_kinematics as ck
-from flexgps.planning._core import PointTrace, _window
+from flexgps.planning._core import PointTrace, _window, point_trace
 from flexgps.planning.fitness import nan_to_inf
 from flexgps.planning.options import REFINEMENTS, PlannerOptions
 
@@ -168,34 +168,16 @@ def _sequential(key, problem: ChainProblem, options: PlannerOptions, refinement:
 
         res = ga.run(k_key, f_ga, lower, upper, options.ga, ga_params)
         ga_err = ee(res.x)
+        ga_dj = joint_displacement(res.x, prev)
         if options.hybrid:
             pres = _refine(objective, f_ga, ee, res, options, refinement, e_tol)
             err = ee(pres.x)
             improved = err < ga_err
-            theta = jnp.where(improved, pres.x, res.x)
-            ps_err = jnp.where(improved, err, ga_err)
-            ps_stats = (pres.iterations, pres.evaluations, pres.exit_reason)
+            trace = point_trace(res, ga_err, ga_dj, pres, jnp.where(improved, err, ga_err),
+                                improved)
         else:
-            improved = jnp.asarray(False)
-            theta, ps_err = res.x, ga_err
-            zero = jnp.asarray(0, jnp.int32)
-            ps_stats = (zero, zero, jnp.asarray(ps.NOT_RUN, jnp.int32))
-        trace = PointTrace(
-            theta=theta,
-            ga_theta=res.x,
-            ga_error=ga_err,
-            ga_dj=joint_displacement(res.x, prev),
-            ga_fitness=res.f,
-            ga_history_best=res.history.best,
-            ga_history_mean=res.history.mean,
-            ga_generations=res.generations,
-            ga_exit=res.exit_reason,
-            ps_error=ps_err,
-            ps_iterations=ps_stats[0],
-            ps_evaluations=ps_stats[1],
-            ps_exit=ps_stats[2],
-            ps_improved=improved,
-        )
+            trace = point_trace(res, ga_err, ga_dj)
+        theta = trace.theta
         return theta, trace
 
     _, trace = jax.lax.scan(body, theta0, (keys, targets, end_w, end_slope))

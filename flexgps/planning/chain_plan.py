@@ -19,7 +19,7 @@ import numpy as np
 from flexgps.physics import chain_deflection, chain_ik
 from flexgps.physics import chain_kinematics as ck
 from flexgps.planning import evaluate
-from flexgps.planning._plan import _counts, _ga_stage, _ps_stage
+from flexgps.planning._plan import _ga_stage, _ps_stage, summary
 from flexgps.planning.chain_problem import (
     ChainPrepared,
     chain_problem_arrays,
@@ -108,38 +108,16 @@ class ChainPlan:
     @property
     def summary(self) -> dict[str, Any]:
         """Headline numbers (DESIGN §7), with the oracle's ΣDj and the plan's ratio to it."""
-        g, o, c = self.ga, self.oracle, self.clearance
+        o = self.oracle
         total = float(np.sum(self.joint_step))
-        out: dict[str, Any] = {
+        return summary(self, {
             "links": self.links,
-            "max_error_m": float(np.max(self.error)),
-            "mean_error_m": float(np.mean(self.error)),
-            "total_joint_displacement": total,
-            "ga_max_error_m": float(np.max(g.error)),
-            "ga_total_joint_displacement": float(np.sum(g.dj)),
-            "ga_total_fitness": float(np.sum(g.fitness)),
             "max_end_deflection_m": float(np.max(np.abs(self.end_w))),
             "oracle_total_joint_displacement": o.total_dj,
             "oracle_ratio": total / o.total_dj if o.total_dj > 0 else math.inf,
             "oracle_max_dj_gap": float(np.max(o.dj_gap)),
             "oracle_max_gap_rad": float(np.max(o.gap)),
-            "ga_exit_reasons": _counts(g.exit),
-            "ps_exit_reasons": _counts(self.pattern_search.exit),
-            "ps_improved_points": int(np.count_nonzero(self.pattern_search.improved)),
-            "compile_time_s": self.compile_time_s,
-            "run_time_s": self.run_time_s,
-            "points": int(self.t.shape[0]),
-            "moved_points": int(np.count_nonzero(c.moved)),
-            "ok": not self.warnings,
-            "warning_count": len(self.warnings),
-        }
-        if c.path is not None:
-            inner = slice(1, -1) if self.t.shape[0] > 2 else slice(0, 0)
-            out["path_clearance_m"] = float(np.min(c.path[inner], initial=math.inf))
-            out["tip_clearance_m"] = float(np.min(c.tip[inner], initial=math.inf))
-            out["arm_clearance_m"] = float(np.min(c.arm))
-            out["arm_collision_instants"] = int(c.collisions.size)
-        return out
+        })
 
     def trajectory_columns(self) -> dict[str, np.ndarray]:
         """The columns of ``trajectory.csv``: t, desired and tip (x, y), θ1 … θn, every link's
