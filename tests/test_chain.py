@@ -191,9 +191,9 @@ def test_bad_links(kwargs, match):
 def test_two_link_fields_with_a_longer_chain():
     three = (RIGID, Link(0.4), PAPER_FLEX)
     with pytest.raises(TypeError, match=r"Arm\(links=…\) of a 3-link chain takes no two-link "
-                                        r"fields, got L1; give each link's fields in its"):
+                                        r"fields, got Arm.L1; give each link's fields in its"):
         Arm(L1=0.3, links=three)
-    with pytest.raises(TypeError, match=r"3-link chain takes no two-link fields, got EI"):
+    with pytest.raises(TypeError, match=r"3-link chain takes no two-link fields, got Arm.EI"):
         Arm(links=three, rho=0.4, EI=2.0)  # the first in sorted order is named
     with pytest.raises(TypeError, match=r"takes no two-link fields, got a positional field"):
         Arm(0.3, links=three)

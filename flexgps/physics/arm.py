@@ -233,7 +233,7 @@ class Arm:
         # Chain (then __init__ is not called: the result is not an Arm).
         if links is not None and two_link_fields(links) is None:
             if args or kwargs:
-                given = sorted(kwargs) or ["a positional field"]
+                given = [f"Arm.{k}" for k in sorted(kwargs)] or ["a positional field"]
                 raise TypeError(
                     f"Arm(links=…) of a {len(links)}-link chain takes no two-link fields, got "
                     f"{given[0]}; give each link's fields in its flexgps.Link"
