@@ -96,7 +96,10 @@ def test_arm_links_rigid_flexible_is_the_two_link_arm():
     chain = arm.to_chain()
     assert type(chain) is Chain and chain.links == pair
     assert Arm(links=chain.links, payload_mass=0.1) == arm
-    assert Arm(links=Arm().to_chain().links) == Arm()
+    # The Arm's default link-1 mass (None: ρ·L1 = 0.25 kg) is made explicit in the chain, whose
+    # rigid links have no density to default from.
+    assert Arm().to_chain().links[0].total_mass == 0.25
+    assert Arm(links=Arm().to_chain().links) == Arm(link1_mass=0.25)
 
 
 def test_arm_links_other_chains_are_chains():

@@ -41,9 +41,8 @@ def test_paper_chain_equals_the_two_link_simulator():
     the quadrature of the tables (both converged to ~1e-15 relative), which a stable RK4 does
     not amplify (N·ε ≈ 2000 · 2.2e-16 relative). Measured: w 1.4e-16 m of a 4.4 mm peak,
     torque 4e-15 N·m of 0.27. Bounds: 1e-12 m (1e-9 of the peak) and 1e-10 of the peak torque.
-    link1_mass is given: Arm's default ρ·L1 is 0 in ``to_chain`` (rigid link, no mass given),
-    which changes the torques only."""
-    arm = Arm(link1_mass=0.25)
+    ``to_chain`` makes the Arm's default link-1 mass ρ·L1 explicit; the default arm is used."""
+    arm = Arm()
     t = np.linspace(0.0, 1.2, 61)
     s = _min_jerk(t / 1.2)
     theta = np.stack([0.5 - 0.6 * s, 1.0 * s], -1)

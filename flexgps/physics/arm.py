@@ -265,9 +265,11 @@ class Arm:
 
     def to_chain(self) -> Chain:
         """The arm as a :class:`Chain` of (rigid link 1, flexible link 2), for code that takes
-        any chain; ``Arm(links=arm.to_chain().links) == arm`` up to the dynamics-only fields."""
+        any chain; ``Arm(links=arm.to_chain().links) == arm`` up to the dynamics-only fields and
+        the default ``link1_mass`` (None: ρ·L1), which the chain's rigid link holds explicitly."""
         return Chain((
-            Link(length=self.L1, mass=self.link1_mass),
+            Link(length=self.L1, mass=self.rho * self.L1 if self.link1_mass is None
+                 else self.link1_mass),
             Link(length=self.L2, EI=self.EI, rho=self.rho, modes=self.modes, damping=self.damping),
         ))
 
