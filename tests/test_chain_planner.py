@@ -10,8 +10,10 @@ import pytest
 
 import flexgps
 from flexgps import Link, cli
+from flexgps.physics import chain_deflection
 from flexgps.physics import chain_kinematics as ck
 from flexgps.planning import builtins, evaluate
+from flexgps.planning.chain_judge import judge_chain
 from flexgps.planning.chain_plan import ChainPlan
 from flexgps.planning.chain_problem import prepare_chain
 from flexgps.planning.scenarios import ScenarioError
@@ -68,7 +70,14 @@ def test_three_link_plan_tracks_and_stays_near_the_oracle(three_line):
         assert m["oracle_ratio"] == pytest.approx(
             m["total_joint_displacement"] / p.oracle.total_dj
         )
-        assert not p.warnings, p.warnings
+        # Like the paper's own plans, the free-vibration plan does not hold under the coupled
+        # model (measured: the tip 0.28 m off the path, 0.27 m of residual vibration); those
+        # are the only lines (the samples track, the limits are not hit).
+        assert p.warnings and all(
+            w.startswith(("under the coupled model", "after the stop", "link 3's end deflects"))
+            for w in p.warnings
+        ), p.warnings
+        assert p.dynamics.max_error_m > 0.1 and p.summary["coupled_max_error_m"] > 0.1
 
 
 def test_oracle_record_is_a_lower_bound_point_by_point(three_line):
@@ -136,14 +145,17 @@ def test_cli_run_writes_n_joint_outputs(tmp_path):
                      "--generations", "30"]) in (0, None)
     doc = json.loads((out / "result.json").read_text())
     assert doc["summary"]["links"] == 4
-    assert doc["dynamics"] is None
     assert len(doc["oracle"]["dj"]) == 51 and doc["oracle"]["total_joint_displacement"] > 0
     with open(out / "trajectory.csv") as fh:
         header = next(csv.reader(fh))
     assert header[5:9] == ["theta1", "theta2", "theta3", "theta4"]
     assert {"w1", "w4", "error"} <= set(header)
     assert (out / "configuration.png").stat().st_size > 0
-    assert not (out / "dynamics.csv").exists()
+    with open(out / "dynamics.csv") as fh:
+        dyn = list(csv.reader(fh))
+    assert dyn[0][:5] == ["t", "theta1", "theta2", "theta3", "theta4"]
+    assert float(dyn[-1][0]) == pytest.approx(12.0, abs=0.01)  # 10 s of motion + 2 s settle
+    assert doc["dynamics"]["max_error_m"] > 0
 
 
 def test_chain_configuration_draws_every_link(three_line):
@@ -167,3 +179,23 @@ def test_whole_path_method_is_refused_for_a_chain():
     s = builtins.BUILTIN["three-link-line"]
     with pytest.raises(ScenarioError, match="'whole-path' is not available for a chain of 3"):
         flexgps.plan(s, method="whole-path")
+
+
+def test_chain_judge_is_the_two_link_judge_on_the_paper_pair():
+    # The coupled judge of a chain, on the paper's (rigid, flexible) pair as a Chain, against
+    # the two-link judge of the same plan: the same simulation (the chain simulator reproduces
+    # the two-link one to 1e-16 m) and the same fine desired path, so equal to rounding; 1e-9 m
+    # leaves float64 accumulation over 5880 RK4 steps a wide margin.
+    p = quiet_plan("paper-line", generations=20)
+    s = p.scenario
+    chain_scenario = s.replace(arm=s.arm.to_chain())
+    model = chain_deflection.make_chain_deflection(chain_scenario.arm, "free", s.w0,
+                                                   delta0=s.delta0, mode=s.mode)
+    record, _, (sim, desired) = judge_chain(chain_scenario, p.t, p.theta, p.desired, model,
+                                            float(np.max(p.error)))
+    d = p.dynamics
+    for field in ("max_error_m", "rms_error_m", "max_error_between_samples_m",
+                  "max_tip_deflection_m", "max_link_rate_rad_s", "omega1_rad_s", "dt_s"):
+        assert getattr(record, field) == pytest.approx(getattr(d, field), abs=1e-9), field
+    assert record.max_error_t_s == d.max_error_t_s
+    assert sim.t.shape == desired.shape[:1]

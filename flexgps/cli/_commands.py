@@ -82,16 +82,18 @@ def cmd_run(args) -> int:
         warnings.simplefilter("ignore", EndpointInsideWarning)
         warnings.simplefilter("ignore", planning.PlanWarning)
         result = planning.plan(sc, seed=seed)
+    chain = hasattr(result, "end_slope")  # a chain of links (ChainPlan)
     progress(
         args,
         f"flexgps: compiled in {result.compile_time_s:.2f} s, "
         f"planned in {result.run_time_s:.3f} s; "
         f"max error {result.summary['max_error_m']:.3e} m at the samples"
+        + f", {result.dynamics.max_error_m:.3e} m under the coupled model"
         + (
-            f", ΣDj {result.summary['total_joint_displacement']:.4g} rad² "
+            f"; ΣDj {result.summary['total_joint_displacement']:.4g} rad² "
             f"({result.summary['oracle_ratio']:.3g}× the minimum-displacement oracle's)"
-            if result.dynamics is None
-            else f", {result.dynamics.max_error_m:.3e} m under the coupled model"
+            if chain
+            else ""
         ),
     )
     for message in result.warnings:  # shown even with --quiet: they concern the result
@@ -103,12 +105,15 @@ def cmd_run(args) -> int:
         ),
         "trajectory.csv": io.write_csv(out / "trajectory.csv", result.trajectory_columns()),
     }
-    simulation = None
-    if result.dynamics is not None:  # a chain of links has no coupled judge yet
+    if chain:  # the chain judge's own simulation
+        from flexgps.planning import chain_plan
+
+        simulation = None
+        columns = chain_plan.simulation_columns(result)
+    else:
         simulation = planning.simulate(result)  # the fine grid of the coupled judge
-        files["dynamics.csv"] = io.write_csv(
-            out / "dynamics.csv", planning.simulation_columns(simulation)
-        )
+        columns = planning.simulation_columns(simulation)
+    files["dynamics.csv"] = io.write_csv(out / "dynamics.csv", columns)
     if not args.no_figures:
         from flexgps import plotting  # matplotlib costs ~0.7 s of start-up: only when drawing
 

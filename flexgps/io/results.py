@@ -76,7 +76,7 @@ def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
     summary = dict(plan.summary)
     if wall_time_s is not None:
         summary["wall_time_s"] = float(wall_time_s)
-    if plan.dynamics is None:  # a chain of links (ChainPlan)
+    if hasattr(plan, "end_slope"):  # a chain of links (ChainPlan)
         return chain_document(plan, summary)
     dynamics = to_jsonable(plan.dynamics)
     dynamics.pop("clearance", None)  # its own block, below
@@ -122,8 +122,8 @@ def chain_document(plan, summary: dict[str, Any]) -> dict[str, Any]:
 
     As :func:`result_document`, with the minimum-displacement oracle (``oracle``: its ΣDj, the
     plan's ratio to it, per point the local least Dj, the plan's gap in Dj and in θ) and the
-    links' clearance at the samples; ``dynamics`` is null: the coupled judge does not take
-    chains yet (the sampling model is the only one).
+    links' clearance at the samples; ``dynamics`` is the coupled judge's record
+    (:mod:`flexgps.planning.chain_judge`).
     """
     s, o, c = plan.scenario, plan.oracle, plan.clearance
     return to_jsonable(
@@ -133,7 +133,7 @@ def chain_document(plan, summary: dict[str, Any]) -> dict[str, Any]:
             "seed": plan.seed,
             "summary": summary,
             "warnings": list(plan.warnings),
-            "dynamics": None,
+            "dynamics": to_jsonable(plan.dynamics),
             "clearance": None if c.body is None else {
                 "model": s.deflection,
                 "at": "samples",

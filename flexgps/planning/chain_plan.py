@@ -20,16 +20,24 @@ from flexgps.physics import chain_deflection, chain_ik
 from flexgps.physics import chain_kinematics as ck
 from flexgps.planning import evaluate
 from flexgps.planning._plan import _ga_stage, _ps_stage, summary
+from flexgps.planning.chain_judge import judge_chain
 from flexgps.planning.chain_problem import (
     ChainPrepared,
     chain_problem_arrays,
     compiled_chain_plan,
     prepare_chain,
 )
-from flexgps.planning.records import Clearance, GAStage, PatternSearchStage
+from flexgps.planning.records import Clearance, DynamicsCheck, GAStage, PatternSearchStage
 from flexgps.planning.scenarios import Scenario, link_radii
 
-__all__ = ["ChainOracle", "ChainPlan", "assemble_chain", "plan_prepared", "prepare_chain"]
+__all__ = [
+    "ChainOracle",
+    "ChainPlan",
+    "assemble_chain",
+    "plan_prepared",
+    "prepare_chain",
+    "simulation_columns",
+]
 
 #: Vertices of each link's polyline in the sampled clearance (as
 #: :data:`flexgps.planning.evaluate.STATIONS` for the two-link arm's link 2).
@@ -79,6 +87,9 @@ class ChainPlan:
         (:class:`~.records.Clearance`, ``body`` (N, M, n)).
       warnings: one line per thing that is not good about the plan; empty means it is good.
       compile_time_s, run_time_s: compile time (0.0 if cached) and the compiled call's time.
+      dynamics: the plan judged under the coupled model on a fine grid
+        (:class:`~.records.DynamicsCheck`, :mod:`flexgps.planning.chain_judge`).
+      simulation: ``(ChainSimulation, desired (T, 2) m)``, the judge's own.
     """
 
     scenario: Scenario
@@ -98,7 +109,8 @@ class ChainPlan:
     warnings: tuple[str, ...]
     compile_time_s: float
     run_time_s: float
-    dynamics: Any = None
+    dynamics: DynamicsCheck | None = None
+    simulation: Any = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def links(self) -> int:
@@ -117,6 +129,9 @@ class ChainPlan:
             "oracle_ratio": total / o.total_dj if o.total_dj > 0 else math.inf,
             "oracle_max_dj_gap": float(np.max(o.dj_gap)),
             "oracle_max_gap_rad": float(np.max(o.gap)),
+            "coupled_max_error_m": None if self.dynamics is None else self.dynamics.max_error_m,
+            "residual_vibration_m": (None if self.dynamics is None
+                                     else self.dynamics.residual_vibration_m),
         })
 
     def trajectory_columns(self) -> dict[str, np.ndarray]:
@@ -215,12 +230,31 @@ def assemble_chain(prep: ChainPrepared, seed: int, trace, compile_s: float,
             f"first t = {prep.t[first]:g} s (depth {-clear.arm[first]:.3g} m); the planner keeps "
             "only the tip out of obstacles"
         )
+    dynamics, lines, simulation = judge_chain(s, prep.t, theta, prep.targets, prep.deflection,
+                                              float(np.max(error)))
+    messages += lines
     return ChainPlan(
         scenario=s, seed=int(seed), t=prep.t, desired=prep.targets, tip=tip, theta=theta,
         end_w=prep.end_w, end_slope=prep.end_slope, error=error, joint_step=joint_step,
         ga=_ga_stage(tr), pattern_search=ps_stage, oracle=oracle, clearance=clear,
         warnings=tuple(messages), compile_time_s=float(compile_s), run_time_s=float(run_s),
+        dynamics=dynamics, simulation=simulation,
     )
+
+
+def simulation_columns(plan: ChainPlan) -> dict[str, np.ndarray]:
+    """The columns of ``dynamics.csv`` for a chain plan: t, θ1 … θn (rad), every flexible
+    link's end deflection w1 … wn (m, 0 for rigid links), the tip and desired (x, y) (m),
+    the coupled error (m)."""
+    sim, desired = plan.simulation
+    n = plan.links
+    out = {"t": sim.t}
+    out.update({f"theta{j + 1}": sim.theta[:, j] for j in range(n)})
+    out.update({f"w{j + 1}": sim.end_w[:, j] for j in range(n)})
+    out.update({"tip_x": sim.tip[:, 0], "tip_y": sim.tip[:, 1], "desired_x": desired[:, 0],
+                "desired_y": desired[:, 1],
+                "error": np.linalg.norm(sim.tip - desired, axis=-1)})
+    return out
 
 
 def plan_prepared(prep: ChainPrepared, seed: int) -> ChainPlan:

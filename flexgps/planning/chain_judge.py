@@ -1,0 +1,143 @@
+"""Plans on chains of links judged under the coupled model on a fine grid (DESIGN §9–10).
+
+The chain's counterpart of :mod:`flexgps.planning.coupled`: the plan's samples are joined by the
+same not-a-knot time law and driven through the motion-dependent modal equations of every
+flexible link (:func:`flexgps.physics.chain_dynamics.simulate_chain`); the desired path on the
+same grid is the scenario's path built again with one point per instant
+(:func:`flexgps.planning.coupled.fine_desired`). The record is a
+:class:`~flexgps.planning.records.DynamicsCheck` with the chain's readings:
+
+- ``max_tip_deflection_m``: the largest end deflection |w_j(L_j)| of any flexible link;
+- ``residual_vibration_m``: the tip's largest distance from the goal over the settle time
+  (joints held): the link ends' vibration as the tip sees it;
+- ``max_link_rate_rad_s`` / ``omega1_rad_s``: the flexible link whose axis turns fastest
+  relative to its own first frequency (|Σ_{i≤j} θ̇_i| against ω1 of link j);
+- ``peak_torque_Nm`` is empty (the judge does not run the inverse dynamics, see
+  ``simulate_chain(torques=True)``) and the fine-grid clearances are None (the samples' are in
+  the plan's ``clearance``).
+"""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
+
+from flexgps.physics import chain_deflection
+from flexgps.physics import chain_kinematics as ck
+from flexgps.physics.chain_dynamics import ChainSimulation, simulate_chain
+from flexgps.planning.coupled import FAR_RATIO, RATE_LIMIT, fine_desired, in_motion
+from flexgps.planning.records import DynamicsCheck
+from flexgps.planning.scenarios import Scenario
+
+__all__ = ["DEFLECTION_LIMIT", "judge_chain", "simulate_plan"]
+
+#: As :data:`flexgps.planning.coupled.DEFLECTION_LIMIT`, per flexible link: an end deflection
+#: beyond 5 % of the link's length is outside the linear modal model.
+DEFLECTION_LIMIT = 0.05
+
+
+def simulate_plan(scenario: Scenario, t, theta, targets) -> tuple[ChainSimulation, np.ndarray, str]:
+    """The coupled simulation of a chain plan and the desired path on its grid, (T, 2) m.
+
+    Returns ``(simulation, desired, note)`` (``note`` as :func:`~.coupled.fine_desired`'s).
+    """
+    opts = scenario.dynamics
+    with jax.enable_x64(True):
+        sim = simulate_chain(scenario.arm, np.asarray(t, float), np.asarray(theta, float),
+                             dt=opts.dt, settle=opts.settle, jumps=opts.jumps)
+    desired, note = fine_desired(scenario, t, targets, sim.t)
+    return sim, desired, note
+
+
+def _rates(scenario: Scenario, sim: ChainSimulation) -> tuple[float, float, int | None]:
+    """The fastest flexible link relative to its ω1: (rate rad/s, its ω1 rad/s, link index)."""
+    chain = scenario.arm
+    axis_rate = np.abs(np.cumsum(sim.theta_dot, axis=-1))  # (T, n), slopes' rates left out
+    best = (0.0, float("inf"), None)
+    for j, omega in chain.natural_frequencies().items():
+        rate = float(np.max(axis_rate[:, j]))
+        if best[2] is None or rate / float(omega[0]) > best[0] / best[1]:
+            best = (rate, float(omega[0]), j)
+    return best
+
+
+def judge_chain(scenario: Scenario, t, theta, targets, model, sampled_max_error: float):
+    """Judge a chain plan: ``(DynamicsCheck, warning lines, (simulation, desired))``.
+
+    Args:
+      scenario: the planned scenario (on a Chain); t: (N,) s; theta: (N, n) rad.
+      targets: (N, 2) m, the sampled desired path; model: the planner's sampling deflection
+        (:class:`~flexgps.physics.chain_deflection.ChainDeflection`), for the error between
+        the samples; sampled_max_error: the plan's sampled max error, m (the far-above rule).
+    """
+    t = np.asarray(t, float)
+    with np.errstate(all="ignore"):
+        sim, desired, note = simulate_plan(scenario, t, theta, targets)
+        motion = in_motion(t, sim.t)
+        err = np.linalg.norm(sim.tip - desired, axis=-1)
+        with jax.enable_x64(True):
+            w, s = chain_deflection.end_deflection(model, sim.t)
+            believed = np.asarray(ck.tip_position(sim.theta, scenario.arm.lengths, w, s))
+        between = np.linalg.norm(believed - desired, axis=-1)[motion]
+        settle = ~motion
+        rate, omega1, fastest = _rates(scenario, sim)
+        damping = [np.broadcast_to(scenario.arm.links[j].damping, (scenario.arm.links[j].modes,))
+                   for j in scenario.arm.flexible]
+        em = np.where(np.isfinite(err[motion]), err[motion], np.inf)
+        record = DynamicsCheck(
+            max_error_m=float(np.max(err[motion])),
+            rms_error_m=float(np.sqrt(np.mean(err[motion] ** 2))),
+            max_error_t_s=float(sim.t[motion][int(np.argmax(em))]),
+            max_error_between_samples_m=float(np.max(between)),
+            max_tip_deflection_m=float(np.max(np.abs(sim.end_w))),
+            residual_vibration_m=(float(np.max(np.linalg.norm(sim.tip[settle] - desired[-1],
+                                                              axis=-1)))
+                                  if settle.any() else None),
+            peak_torque_Nm=(),
+            max_link_rate_rad_s=rate,
+            omega1_rad_s=omega1,
+            damping=tuple(float(z) for d in damping for z in d),
+            dt_s=float(sim.t[1] - sim.t[0]),
+            settle_s=float(sim.t[-1] - t[-1]),
+            jumps=scenario.dynamics.jumps,
+            min_tip_clearance_m=None,
+            min_arm_clearance_m=None,
+        )
+        lines = _diagnose(scenario, sim, record, sampled_max_error, fastest)
+    return record, ([note] if note else []) + lines, (sim, desired)
+
+
+def _diagnose(scenario, sim, r: DynamicsCheck, sampled: float, fastest) -> list[str]:
+    """One line per way the chain plan is not good under the coupled model."""
+    opts = scenario.dynamics
+    if not np.all(np.isfinite(sim.tip)):
+        return ["the coupled simulation diverged (non-finite deflection): the joint motion is "
+                f"beyond the model, or the step {r.dt_s:.3g} s too coarse ([dynamics] dt)"]
+    lines = []
+    if r.max_error_m > max(opts.error_tolerance, FAR_RATIO * sampled):
+        lines.append(
+            f"under the coupled model the tip leaves the path by up to {r.max_error_m:.3g} m "
+            f"(t = {r.max_error_t_s:g} s), {r.max_error_m / sampled:.3g}× the sampled error "
+            f"{sampled:.3g} m: the planner's {scenario.deflection!r} deflection model does not "
+            "hold for this motion"
+        )
+    if r.residual_vibration_m is not None and r.residual_vibration_m > opts.error_tolerance:
+        lines.append(
+            f"after the stop the tip moves by up to {r.residual_vibration_m:.3g} m from the goal "
+            f"(residual vibration over the {r.settle_s:g} s settle, joints held)"
+        )
+    if fastest is not None and r.max_link_rate_rad_s > RATE_LIMIT * r.omega1_rad_s:
+        lines.append(
+            f"link {fastest + 1} turns at up to {r.max_link_rate_rad_s:.3g} rad/s, above its "
+            f"ω1/2 = {RATE_LIMIT * r.omega1_rad_s:.3g} rad/s: outside the coupled model's range"
+        )
+    lengths = scenario.arm.lengths
+    ratio = np.max(np.abs(sim.end_w), axis=0) / lengths
+    if np.max(ratio) > DEFLECTION_LIMIT:
+        j = int(np.argmax(ratio))
+        lines.append(
+            f"link {j + 1}'s end deflects by up to {ratio[j] * lengths[j]:.3g} m, over "
+            f"{DEFLECTION_LIMIT:.0%} of its length: a large deflection the linear modal model "
+            "does not hold"
+        )
+    return lines
