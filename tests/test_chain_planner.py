@@ -151,6 +151,7 @@ def test_cli_run_writes_n_joint_outputs(tmp_path):
     assert header[5:9] == ["theta1", "theta2", "theta3", "theta4"]
     assert {"w1", "w4", "error"} <= set(header)
     assert (out / "configuration.png").stat().st_size > 0
+    assert (out / "dynamics.png").stat().st_size > 0
     with open(out / "dynamics.csv") as fh:
         dyn = list(csv.reader(fh))
     assert dyn[0][:5] == ["t", "theta1", "theta2", "theta3", "theta4"]
@@ -199,3 +200,18 @@ def test_chain_judge_is_the_two_link_judge_on_the_paper_pair():
         assert getattr(record, field) == pytest.approx(getattr(d, field), abs=1e-9), field
     assert record.max_error_t_s == d.max_error_t_s
     assert sim.t.shape == desired.shape[:1]
+
+
+def test_chain_dynamics_figure_draws_the_judges_simulation(three_line):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from flexgps.plotting._chain import plot_chain_dynamics
+
+    p = three_line[0.3]
+    ax1, ax2, _ = plot_chain_dynamics(p)
+    sim, desired = p.simulation
+    line = next(a for a in ax1.lines if a.get_gid() == "coupled_error")
+    np.testing.assert_allclose(line.get_ydata(),
+                               np.maximum(np.linalg.norm(sim.tip - desired, axis=-1), 1e-9))
+    assert [a.get_gid() for a in ax2.lines if a.get_gid()] == ["w3"]  # the one flexible link

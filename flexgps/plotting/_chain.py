@@ -7,7 +7,15 @@ import math
 import numpy as np
 from matplotlib.axes import Axes
 
-from flexgps.plotting._common import _SIZES, _array, _axes, _colormap, _positive_int, _title
+from flexgps.plotting._common import (
+    _SIZES,
+    _array,
+    _axes,
+    _colormap,
+    _positive_int,
+    _stacked_axes,
+    _title,
+)
 from flexgps.plotting._obstacles import _draw_obstacles
 
 _MARKERS = ("o", "s", "^", "v", "D", "P", "X", "*")
@@ -141,3 +149,52 @@ def plot_chain_joint_angles(plan, ax: Axes | None = None, degrees: bool = True) 
     ax.set_title(_title(plan))
     ax.legend(loc="best", fontsize="small")
     return ax
+
+
+def plot_chain_dynamics(plan, axes=None, *, floor: float = 1e-9) -> tuple[Axes, ...]:
+    """A chain plan under the coupled model (its judge's fine grid), on three stacked axes.
+
+    1. the tip's distance to the path (log, m), coupled (solid) and at the samples under the
+       planner's model (dots), the settle time shaded;
+    2. every flexible link's end deflection w_j(L_j, t) (m), coupled;
+    3. the joint angles θ_j(t) of the time law (deg).
+
+    Args:
+      plan: a :class:`flexgps.planning.chain_plan.ChainPlan` (with its ``simulation``).
+      axes: three axes to draw on; None makes a new figure.
+      floor: errors below it (m) are drawn on it.
+
+    Returns:
+      The axes; lines with gid ``"coupled_error"``, ``"error"``, ``"w{j}"`` (1-based links),
+      ``"theta{j}"``.
+    """
+    if getattr(plan, "simulation", None) is None:
+        raise ValueError("plan has no simulation: plot_chain_dynamics needs a ChainPlan judged "
+                         "under the coupled model (flexgps.plan of a chain scenario)")
+    sim, desired = plan.simulation
+    ax1, ax2, ax3 = _stacked_axes(axes, 3, _SIZES["dynamics"])
+    err = np.maximum(np.linalg.norm(np.asarray(sim.tip) - desired, axis=-1), floor)
+    stop = float(plan.t[-1])
+    for ax in (ax1, ax2, ax3):
+        if sim.t[-1] > stop:
+            ax.axvspan(stop, float(sim.t[-1]), color="0.92", zorder=0)
+    ax1.semilogy(sim.t, err, "-", color="tab:red", lw=1.0, gid="coupled_error",
+                 label="coupled model")
+    ax1.semilogy(plan.t, np.maximum(plan.error, floor), ".", color="k", ms=4, gid="error",
+                 label="samples, planner's model")
+    ax1.set_ylabel("tip error (m)")
+    ax1.legend(loc="best", fontsize="small")
+    for j in plan.scenario.arm.flexible:
+        ax2.plot(sim.t, sim.end_w[:, j], "-", lw=1.0, color=f"C{j % 10}", gid=f"w{j + 1}",
+                 label=f"link {j + 1}")
+    ax2.set_ylabel("end deflection (m)")
+    if plan.scenario.arm.flexible:
+        ax2.legend(loc="best", fontsize="small")
+    for j in range(plan.links):
+        ax3.plot(sim.t, np.degrees(sim.theta[:, j]), "-", color=f"C{j % 10}",
+                 gid=f"theta{j + 1}", label=f"θ{j + 1}")
+    ax3.set_ylabel("joint angle (deg)")
+    ax3.set_xlabel("t (s)  (shaded: settle, joints held)")
+    ax3.legend(loc="best", fontsize="small")
+    ax1.set_title(_title(plan) + ": under the coupled model")
+    return ax1, ax2, ax3

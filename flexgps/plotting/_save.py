@@ -10,7 +10,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from flexgps.plotting._arm import plot_configuration
-from flexgps.plotting._chain import is_chain_plan, plot_chain_configuration, plot_chain_joint_angles
+from flexgps.plotting._chain import (
+    is_chain_plan,
+    plot_chain_configuration,
+    plot_chain_dynamics,
+    plot_chain_joint_angles,
+)
 from flexgps.plotting._common import _SIZES
 from flexgps.plotting._dynamics import plot_dynamics
 from flexgps.plotting._series import plot_convergence, plot_joint_angles, plot_tracking_error
@@ -91,12 +96,13 @@ def save_plan_figures(
     Returns:
       ``{"configuration": Path, "joint_angles": Path, "tracking_error": Path,
       "convergence": Path, "dynamics": Path}``; for a chain of links
-      (:class:`~flexgps.planning.chain_plan.ChainPlan`) the first four, drawn by
-      :func:`~flexgps.plotting._chain.plot_chain_configuration` and
-      :func:`~flexgps.plotting._chain.plot_chain_joint_angles`.
+      (:class:`~flexgps.planning.chain_plan.ChainPlan`) the same five, drawn by
+      :func:`~flexgps.plotting._chain.plot_chain_configuration`,
+      :func:`~flexgps.plotting._chain.plot_chain_joint_angles` and
+      :func:`~flexgps.plotting._chain.plot_chain_dynamics`.
     """
     out = Path(out_dir)
-    if is_chain_plan(plan):  # a chain of links: every link drawn; no coupled judge yet
+    if is_chain_plan(plan):  # a chain of links: every link drawn, its own judge's simulation
         drawers = {
             "configuration": lambda ax: plot_chain_configuration(
                 plan, ax, instants, exaggeration=exaggeration
@@ -104,6 +110,7 @@ def save_plan_figures(
             "joint_angles": lambda ax: plot_chain_joint_angles(plan, ax),
             "tracking_error": lambda ax: plot_tracking_error(plan, ax),
             "convergence": lambda ax: plot_convergence(plan, ax),
+            "dynamics": lambda axes: plot_chain_dynamics(plan, axes),
         }
         return _write(drawers, out, dpi)
     drawers = {
