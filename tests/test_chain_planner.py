@@ -215,3 +215,12 @@ def test_chain_dynamics_figure_draws_the_judges_simulation(three_line):
     np.testing.assert_allclose(line.get_ydata(),
                                np.maximum(np.linalg.norm(sim.tip - desired, axis=-1), 1e-9))
     assert [a.get_gid() for a in ax2.lines if a.get_gid()] == ["w3"]  # the one flexible link
+
+
+def test_cli_animate_refuses_a_chain_in_one_line(tmp_path, capsys):
+    code = cli.main(["run", "three-link-line", "--animate", "--out", str(tmp_path / "a"), "-q"])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["flexgps: error: --animate draws the two-link arm only; three-link-line is a "
+                   "chain of 3 links (its motion is in dynamics.csv and dynamics.png)"]
+    assert not (tmp_path / "a").exists()

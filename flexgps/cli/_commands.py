@@ -64,12 +64,19 @@ def cmd_run(args) -> int:
     from flexgps import io, planning
     from flexgps.cli._animate import check_run_options
     from flexgps.geometry.obstacles import EndpointInsideWarning
+    from flexgps.physics.chain import Chain
+    from flexgps.planning import chain_plan
 
     check_run_options(args)
     scenario = planning.load_scenario(args.scenario)
     seed = args.seed
     overrides = _overrides(args)
     sc = planning.apply_overrides(scenario, **overrides) if overrides else scenario
+    if args.animate and isinstance(sc.arm, Chain):
+        raise ValueError(
+            f"--animate draws the two-link arm only; {sc.name} is a chain of {sc.arm.n} links "
+            "(its motion is in dynamics.csv and dynamics.png)"
+        )
     check_output_folder(Path(args.out))  # before planning, not after it
     g = sc.planner.ga
     progress(
@@ -82,7 +89,7 @@ def cmd_run(args) -> int:
         warnings.simplefilter("ignore", EndpointInsideWarning)
         warnings.simplefilter("ignore", planning.PlanWarning)
         result = planning.plan(sc, seed=seed)
-    chain = hasattr(result, "end_slope")  # a chain of links (ChainPlan)
+    chain = isinstance(result, chain_plan.ChainPlan)  # a chain of links
     progress(
         args,
         f"flexgps: compiled in {result.compile_time_s:.2f} s, "
@@ -106,8 +113,6 @@ def cmd_run(args) -> int:
         "trajectory.csv": io.write_csv(out / "trajectory.csv", result.trajectory_columns()),
     }
     if chain:  # the chain judge's own simulation
-        from flexgps.planning import chain_plan
-
         simulation = None
         columns = chain_plan.simulation_columns(result)
     else:

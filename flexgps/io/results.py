@@ -76,7 +76,9 @@ def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
     summary = dict(plan.summary)
     if wall_time_s is not None:
         summary["wall_time_s"] = float(wall_time_s)
-    if hasattr(plan, "end_slope"):  # a chain of links (ChainPlan)
+    from flexgps.planning.chain_plan import ChainPlan
+
+    if isinstance(plan, ChainPlan):
         return chain_document(plan, summary)
     dynamics = to_jsonable(plan.dynamics)
     dynamics.pop("clearance", None)  # its own block, below
