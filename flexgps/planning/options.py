@@ -33,7 +33,11 @@ class PlannerOptions:
         paper-line and paper-circle (3 seeds each), 4 starts lower the worst error from 2.6 to
         1.9 µm (line) and 1.8 to 1.7 µm (circle) at an unchanged ΣDj, no branch flips and no
         measurable time (the GA's 200 generations dominate); 8 gain 0.26 µm more on the circle
-        only. 1 is MATLAB's HybridFcn (the GA's best only).
+        only. 1 is MATLAB's HybridFcn (the GA's best only). On a chain of links the starts
+        compete on the GA's fitness F, a tie-break along the self-motion: measured on
+        three-link-line (seeds 0–3, ``python -m benchmarks.redundant --elites --seeds 4``),
+        ΣDj 1.08–1.26 / 1.09–1.20 / 1.07–1.13 × the oracle's at C1 = 0.1 for 1 / 4 / 16 starts,
+        1.37–1.42 / 1.25–1.38 / 1.17–1.36 at C1 = 0.3, every plan 0.19–0.25 s.
       inversion: the coupled planner's Levenberg–Marquardt options
         (:class:`flexgps.optim.least_squares.LMOptions`; used with ``deflection = "coupled"``).
       refinement: what the pattern search minimises on a chain of links (``flexgps.Arm(links=…)``
