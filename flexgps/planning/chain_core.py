@@ -14,11 +14,19 @@ decides whether the GA's choice along it survives (:data:`REFINEMENTS`):
   self-motion manifold nearest the GA's best — the error is removed, the GA's choice (what C1 and
   C2 did) is kept. μ = :data:`ANCHOR_WEIGHT` m/rad²; a MATLAB-size first poll of 1 rad then costs
   μ·1 rad² = 1 m, so the polls no longer jump along the self-motion.
+* ``"displacement"``: Ee + μ‖θ − θ_{k−1}‖², the same exact penalty anchored at the previous
+  point: it pulls towards the minimum-displacement solution instead of keeping the GA's choice.
 * ``"fitness"``: the GA's own objective C1·Ee + C2·Dj: refines towards the objective's minimiser,
   the locally minimum-displacement solution wherever C1 is large enough that exact tracking is
-  optimal (for small C1 the refinement stops short of the path: the weights' real trade-off).
+  optimal (for small C1 the refinement stops short of the path: measured 0.47 m at C1 = 0.1).
 * ``"paper"``: Ee alone, the paper's literal hybrid: its polls move freely along the self-motion
-  and erase the GA's choice (DESIGN §10, measured there: ΣDj 3.8–5.2 rad² against 0.82).
+  and may erase the GA's choice (DESIGN §10 measured ΣDj 3.8–5.2 rad² against 0.82 on a
+  0.4/0.35/0.3 m chain; on three-link-line it costs less: 1.22–1.43× the oracle's at C1 = 0.1
+  from the GA's best alone, against 1.09–1.20× anchored from 4 starts; README).
+
+Every refinement runs from the GA's best and its ``ps_starts − 1`` next elites (vmapped); the
+results compete on the GA's fitness F, which is itself a tie-break along the self-motion. The
+refinements that must track exactly add a plain Ee search from the GA's best as a fallback.
 
 :func:`chain_plan_arrays` is pure and takes only a key, a :class:`ChainProblem` pytree and static
 options, so a sweep vmaps it over keys and weights.
