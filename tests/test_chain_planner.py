@@ -224,3 +224,11 @@ def test_cli_animate_refuses_a_chain_in_one_line(tmp_path, capsys):
     assert err == ["flexgps: error: --animate draws the two-link arm only; three-link-line is a "
                    "chain of 3 links (its motion is in dynamics.csv and dynamics.png)"]
     assert not (tmp_path / "a").exists()
+
+
+def test_simulate_of_a_chain_plan_is_its_judges_simulation(three_line):
+    p = three_line[0.3]
+    sim = flexgps.simulate(p)
+    assert sim is p.simulation[0] and sim.theta.shape[1] == 3
+    with pytest.raises(TypeError, match="takes no t, theta or options"):
+        flexgps.simulate(p, dt=1e-3)

@@ -28,9 +28,22 @@ def simulate(plan_or_arm: Plan | Arm, t=None, theta=None, **options) -> Simulati
 
     Returns:
       :class:`~flexgps.physics.Simulation` (t, theta, theta_dot, theta_ddot, eta, eta_dot,
-      w_tip, tip, torque on the fine grid). For a plan, numpy arrays with ``desired`` (T, 2), the
+      w_tip, tip, torque on the fine grid); for a plan on a chain of links
+      (:class:`~flexgps.planning.chain_plan.ChainPlan`) its judge's
+      :class:`~flexgps.physics.chain_dynamics.ChainSimulation` (no options). For a plan, numpy
+      arrays with ``desired`` (T, 2), the
       path at the same instants, and ``error`` (T,); for an arm (no path), they are None.
     """
+    from flexgps.planning.chain_plan import ChainPlan
+
+    if isinstance(plan_or_arm, ChainPlan):  # a chain of links: its judge's own simulation
+        if t is not None or theta is not None or options:
+            raise TypeError(
+                "simulate(plan) of a chain of links returns its judge's simulation and takes no "
+                "t, theta or options; for others call "
+                "flexgps.physics.chain_dynamics.simulate_chain(plan.scenario.arm, plan.t, ...)"
+            )
+        return plan_or_arm.simulation[0]
     if isinstance(plan_or_arm, Plan):
         if t is not None or theta is not None:
             raise TypeError("simulate(plan) takes the plan's own t and theta; pass no t or theta")
