@@ -45,6 +45,16 @@ def test_the_paper_pair_through_links_is_the_two_link_arm_bit_for_bit():
     np.testing.assert_array_equal(a.error, b.error)
 
 
+def test_the_papers_start_would_dominate_the_oracle_on_three_links():
+    # builtins._START_DEG's reason, measured: from the paper's θ0 = (60°, 0, 90°), off the path,
+    # the oracle's first step is 87 % of its ΣDj (0.770 of 0.887 rad²); from the built-in start,
+    # on the path, the whole line costs 0.117 rad².
+    s = builtins.BUILTIN["three-link-line"]
+    off = prepare_chain(s.replace(theta0=tuple(np.radians((60.0, 0.0, 90.0))))).oracle
+    assert float(off.dj[0] / np.sum(off.dj)) == pytest.approx(0.87, abs=0.01)
+    assert float(np.sum(prepare_chain(s).oracle.dj)) == pytest.approx(0.117, abs=0.001)
+
+
 def test_builtin_redundant_cases_start_on_their_path():
     # builtins._START_DEG: rounded to 0.01 deg, so the tip starts within 5e-5 m of the path
     # start (a 0.01° turn of the 1.25 m arm moves the tip by at most 2.2e-4 m; measured 3-5e-5).

@@ -84,11 +84,7 @@ def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
     dynamics.pop("clearance", None)  # its own block, below
     return to_jsonable(
         {
-            "scenario": s.name,
-            "description": s.description,
-            "seed": plan.seed,
-            "summary": summary,
-            "warnings": list(plan.warnings),
+            **_header(plan, summary),
             "dynamics": dynamics,
             "clearance": clearance_block(plan),
             "inversion": plan.inversion,
@@ -102,6 +98,18 @@ def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
             "environment": environment(),
         }
     )
+
+
+def _header(plan, summary: dict[str, Any]) -> dict[str, Any]:
+    """The opening keys of every ``result.json``: scenario, description, seed, summary, warnings."""
+    s = plan.scenario
+    return {
+        "scenario": s.name,
+        "description": s.description,
+        "seed": plan.seed,
+        "summary": summary,
+        "warnings": list(plan.warnings),
+    }
 
 
 def _definition(s) -> dict[str, Any]:
@@ -130,11 +138,7 @@ def chain_document(plan, summary: dict[str, Any]) -> dict[str, Any]:
     s, o, c = plan.scenario, plan.oracle, plan.clearance
     return to_jsonable(
         {
-            "scenario": s.name,
-            "description": s.description,
-            "seed": plan.seed,
-            "summary": summary,
-            "warnings": list(plan.warnings),
+            **_header(plan, summary),
             "dynamics": to_jsonable(plan.dynamics),
             "clearance": None if c.body is None else {
                 "model": s.deflection,
