@@ -30,6 +30,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
+from jax.custom_derivatives import SymbolicZero
 
 from flexgps.physics import _chain_energy as energy
 from flexgps.physics import _timelaw
@@ -116,6 +117,42 @@ def modal_rows(model, th, thd, thdd, elastic=1.0):
     return a, A, B
 
 
+@jax.custom_jvp
+def _rows(model, th, thd, thdd, elastic):
+    return modal_rows(model, th, thd, thdd, elastic)
+
+
+def _rows_jvp(primals, tangents):
+    """The rows' JVP through their Jacobian in the 3n joint inputs (θ, θ̇, θ̈), contracted with
+    the tangents. Under ``jax.jacfwd`` of a whole trajectory in its P joint samples (P ≫ 3n:
+    117 for a 3-link plan of 41 samples) the Jacobian depends on the primals only, so ``vmap``
+    evaluates it once per node, 3n tangents, instead of carrying P tangents through the
+    energy's nested derivatives: measured 13.5 s → 1.0 s for that Jacobian (2 CPU cores,
+    float32). Exact (the same derivative). The model's arrays and ``elastic`` are constants of
+    the simulation: a tangent in them is refused rather than dropped."""
+    model, th, thd, thdd, elastic = primals
+    t_model, *t_joint, t_el = tangents
+    if not all(isinstance(t, SymbolicZero) for t in jax.tree.leaves(
+            (t_model, t_el), is_leaf=lambda x: isinstance(x, SymbolicZero))):
+        raise NotImplementedError("the chain's modal rows are differentiable in the joint "
+                                  "motion only, not in the model's arrays or `elastic`")
+    joint = (th, thd, thdd)
+    t_joint = [jnp.zeros_like(p) if isinstance(t, SymbolicZero) else t
+               for p, t in zip(joint, t_joint, strict=True)]
+
+    def rows(*motion):
+        return modal_rows(model, *motion, elastic)
+
+    out = rows(*joint)
+    jac = jax.jacfwd(rows, argnums=(0, 1, 2))(*joint)  # per output, (∂/∂θ, ∂/∂θ̇, ∂/∂θ̈)
+    t_out = tuple(sum(jnp.tensordot(j, t, axes=1) for j, t in zip(jo, t_joint, strict=True))
+                  for jo in jac)
+    return out, t_out
+
+
+_rows.defjvp(_rows_jvp, symbolic_zeros=True)
+
+
 # ----------------------------------------------------------------------------------------------
 # The traced simulation
 # ----------------------------------------------------------------------------------------------
@@ -184,7 +221,7 @@ def _integrate(model, sp, eta0, dt, n_motion, *, steps: int, jumps: bool, block:
         extra += [(sp.y[0], zero, rate0, 0.0), (th_end, zero, -rate1, 0.0)]
     ex_th, ex_thd, ex_thdd, ex_el = (jnp.stack([jnp.asarray(e[i], dtype) for e in extra])
                                      for i in range(4))
-    rows = jax.vmap(lambda th, thd, thdd, el: modal_rows(model, th, thd, thdd, el))
+    rows = jax.vmap(lambda th, thd, thdd, el: _rows(model, th, thd, thdd, el))
 
     def run_block(carry, b):
         y, ex = carry
