@@ -250,11 +250,6 @@ def test_the_docs_three_link_example_loads(tmp_path):
             "first), got (0.01, 0.02)",
         ),
         (
-            PATH + INIT3 + "[arm]\ndeflection = 'coupled'\n" + THREE,
-            "[arm] deflection 'coupled' is not available for a chain of 3 links yet (the "
-            "coupled model for chains is being built): use 'free' or 'rigid'",
-        ),
-        (
             PATH + INIT3 + "[arm]\nw0 = 'mode'\nmode = 3\n" + RIGID + FLEX + "modes = 4\n" + FLEX2,
             "[arm] mode must be an integer in [1, 2] (a mode of every flexible link: "
             "[[arm.links]][2] retains 2), got 3",
@@ -296,11 +291,6 @@ def test_seventeen_links_are_refused_and_other_arm_keys_still_named(tmp_path):
             dict(link_radius=(0.01, 0.02, -0.03)),
             "Scenario.link_radius must be a number >= 0 in m, or one per link (3 values, base "
             "first), got (0.01, 0.02, -0.03)",
-        ),
-        (
-            dict(deflection="coupled"),
-            "Scenario.deflection 'coupled' is not available for a chain of 3 links yet (the "
-            "coupled model for chains is being built): use 'free' or 'rigid'",
         ),
         (
             dict(w0="mode", mode=4),

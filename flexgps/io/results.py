@@ -140,6 +140,7 @@ def chain_document(plan, summary: dict[str, Any]) -> dict[str, Any]:
         {
             **_header(plan, summary),
             "dynamics": to_jsonable(plan.dynamics),
+            "inversion": plan.inversion,
             "clearance": None if c.body is None else {
                 "model": s.deflection,
                 "at": "samples",

@@ -26,7 +26,13 @@ from flexgps.physics import deflection
 from flexgps.physics.beam import shapes, shapes_np
 from flexgps.physics.chain import Chain
 
-__all__ = ["ChainDeflection", "body_deflection", "end_deflection", "make_chain_deflection"]
+__all__ = [
+    "ChainDeflection",
+    "body_deflection",
+    "end_deflection",
+    "make_chain_deflection",
+    "modal_body_deflection",
+]
 
 
 class ChainDeflection(NamedTuple):
@@ -121,4 +127,35 @@ def body_deflection(model: ChainDeflection, stations, t) -> jax.Array:
         phi = shapes(d.basis, stations[j]).astype(t.dtype)  # (S, m)
         eta = _per_mode(d.eta0, t) * jnp.cos(t[..., None] * _per_mode(d.omega, t))
         rows.append(jnp.einsum("sm,...m->...s", phi, eta))
+    return jnp.stack(rows, axis=-2)
+
+
+def modal_body_deflection(model: ChainDeflection, stations, eta) -> jax.Array:
+    """w_j(x) = Σ_i φ̂_ji(x) η_ji at each link's stations for given modal coordinates, m: the
+    coupled model's bodies (:mod:`flexgps.physics.chain_dynamics` uses the same
+    mass-normalised clamped-free modes, in the same order).
+
+    Args:
+      model: from :func:`make_chain_deflection` (its modes' shapes only are used).
+      stations: ``(n, S)`` stations along each link, m.
+      eta: ``(..., M)`` every flexible link's modal coordinates, base first, √kg·m (a
+        ``ChainSimulation``'s ``eta``).
+
+    Returns:
+      ``(..., n, S)`` deflections (zeros for rigid links).
+    """
+    eta = jnp.asarray(eta)
+    stations = jnp.asarray(stations, eta.dtype)
+    rows, at = [], 0
+    for j, d in enumerate(model.links):
+        if d is None:
+            rows.append(jnp.zeros(eta.shape[:-1] + stations.shape[1:], eta.dtype))
+            continue
+        phi = shapes(d.basis, stations[j]).astype(eta.dtype)  # (S, m)
+        k = phi.shape[-1]
+        rows.append(jnp.einsum("sm,...m->...s", phi, eta[..., at:at + k]))
+        at += k
+    if at != eta.shape[-1]:
+        raise ValueError(f"modal_body_deflection: eta must hold the chain's {at} modes (last "
+                         f"axis), got shape {eta.shape}")
     return jnp.stack(rows, axis=-2)

@@ -101,12 +101,14 @@ def member_key(member) -> tuple:
     return (c1_key(member[0]), int(member[1]), *(c1_key(v) for v in member[2:]))
 
 
-def _coupled_part(prep: Prepared, c1s, seeds, trace) -> dict[str, Any]:
+def _coupled_part(prep, c1s, seeds, trace) -> dict[str, Any]:
     """The members' rigid plans inverted through the coupled model in one vmapped call
-    (:func:`flexgps.planning.inversion.invert_batch`), then summarised with the coupled w(t_k)."""
+    (:func:`flexgps.planning.inversion.invert_batch`), then summarised with the coupled
+    deflection at the samples (the two-link arm's w(L2, t_k), a chain's end deflections and
+    slopes)."""
     s = prep.scenario
     rigid = np.asarray(trace.theta, dtype=float)
-    theta, w_tips, exits = inversion.invert_batch(s, prep.t, rigid, prep.targets, c1s)
+    theta, deflection, exits = inversion.invert_batch(s, prep.t, rigid, prep.targets, c1s)
     short = [f"C1 = {c:g}, seed {sd}" for c, sd, e in zip(c1s, seeds, exits, strict=True)]
     short = [m for m, e in zip(short, exits, strict=True) if e != "cost_tolerance"]
     if short:
@@ -116,7 +118,9 @@ def _coupled_part(prep: Prepared, c1s, seeds, trace) -> dict[str, Any]:
             UserWarning,
             stacklevel=3,
         )
-    return _summarise(prep, c1s, seeds, trace, theta=theta, w_tips=w_tips)
+    if isinstance(s.arm, Chain):
+        return chain_sweep.summarise(prep, c1s, seeds, trace, theta=theta, ends=deflection)
+    return _summarise(prep, c1s, seeds, trace, theta=theta, w_tips=deflection)
 
 
 def _summarise(prep: Prepared, c1s, seeds, trace, *, theta=None, w_tips=None) -> dict[str, Any]:
@@ -259,10 +263,10 @@ def _run_variant(scenario, values, todo, chunk: int, shard: bool, timing: dict):
         size = len(block)
         trace = jax.tree_util.tree_map(lambda a, size=size: np.asarray(a)[:size], trace)
         c1_block, seed_block = [m[0] for m in block], [m[1] for m in block]
-        if chain:
-            part = chain_sweep.summarise(prep, c1_block, seed_block, trace)
-        elif scenario.deflection == "coupled":
+        if scenario.deflection == "coupled":
             part = _coupled_part(prep, c1_block, seed_block, trace)
+        elif chain:
+            part = chain_sweep.summarise(prep, c1_block, seed_block, trace)
         else:
             part = _summarise(prep, c1_block, seed_block, trace)
         part["grid_values"] = np.tile(np.asarray(values, float), (size, 1))

@@ -61,23 +61,31 @@ def _rates(scenario: Scenario, sim: ChainSimulation) -> tuple[float, float, int 
     return best
 
 
-def judge_chain(scenario: Scenario, t, theta, targets, model, sampled_max_error: float):
+def judge_chain(scenario: Scenario, t, theta, targets, model, sampled_max_error: float, *,
+                simulated=None):
     """Judge a chain plan: ``(DynamicsCheck, warning lines, (simulation, desired))``.
 
     Args:
       scenario: the planned scenario (on a Chain); t: (N,) s; theta: (N, n) rad.
       targets: (N, 2) m, the sampled desired path; model: the planner's sampling deflection
         (:class:`~flexgps.physics.chain_deflection.ChainDeflection`), for the error between
-        the samples; sampled_max_error: the plan's sampled max error, m (the far-above rule).
+        the samples, or None when the planner's model is the coupled one (its tip is the
+        simulation's); sampled_max_error: the plan's sampled max error, m (the far-above rule).
+      simulated: :func:`simulate_plan`'s ``(simulation, desired, note)`` of this plan, when the
+        caller has it already (the coupled planner does).
     """
     t = np.asarray(t, float)
     with np.errstate(all="ignore"):
-        sim, desired, note = simulate_plan(scenario, t, theta, targets)
+        sim, desired, note = (simulate_plan(scenario, t, theta, targets) if simulated is None
+                              else simulated)
         motion = in_motion(t, sim.t)
         err = np.linalg.norm(sim.tip - desired, axis=-1)
-        with jax.enable_x64(True):
-            w, s = chain_deflection.end_deflection(model, sim.t)
-            believed = np.asarray(ck.tip_position(sim.theta, scenario.arm.lengths, w, s))
+        if model is None:
+            believed = sim.tip
+        else:
+            with jax.enable_x64(True):
+                w, s = chain_deflection.end_deflection(model, sim.t)
+                believed = np.asarray(ck.tip_position(sim.theta, scenario.arm.lengths, w, s))
         between = np.linalg.norm(believed - desired, axis=-1)[motion]
         settle = ~motion
         rate, omega1, fastest = _rates(scenario, sim)

@@ -18,16 +18,23 @@ import numpy as np
 
 from flexgps.physics import chain_deflection, chain_ik
 from flexgps.physics import chain_kinematics as ck
-from flexgps.planning import evaluate
+from flexgps.physics.chain_dynamics import chain_grid
+from flexgps.planning import evaluate, inversion
 from flexgps.planning._plan import _ga_stage, _ps_stage, summary
-from flexgps.planning.chain_judge import judge_chain
+from flexgps.planning.chain_judge import judge_chain, simulate_plan
 from flexgps.planning.chain_problem import (
     ChainPrepared,
     chain_problem_arrays,
     compiled_chain_plan,
     prepare_chain,
 )
-from flexgps.planning.records import Clearance, DynamicsCheck, GAStage, PatternSearchStage
+from flexgps.planning.records import (
+    Clearance,
+    DynamicsCheck,
+    GAStage,
+    InversionStage,
+    PatternSearchStage,
+)
 from flexgps.planning.scenarios import Scenario, link_radii
 
 __all__ = [
@@ -80,7 +87,7 @@ class ChainPlan:
       scenario, seed: what was planned. t: (N,) s; desired: (N, 2) m, after obstacle avoidance.
       tip: (N, 2) m achieved; theta: (N, n) rad, the final joint angles.
       end_w, end_slope: (N, n) every link's end deflection w_j(L_j, t_k) (m) and slope (rad)
-        under the planner's sampling model.
+        under the planner's model (with 'coupled', the coupled simulation's at the samples).
       error: (N,) m, ‖p(θ_k, t_k) − p_k‖ (eq. 13 per point); joint_step: (N,) rad², Dj_k.
       ga, pattern_search: the stage records (:mod:`.records`; angles (N, n)).
       oracle: :class:`ChainOracle`; clearance: every link at the samples
@@ -90,6 +97,8 @@ class ChainPlan:
       dynamics: the plan judged under the coupled model on a fine grid
         (:class:`~.records.DynamicsCheck`, :mod:`flexgps.planning.chain_judge`).
       simulation: ``(ChainSimulation, desired (T, 2) m)``, the judge's own.
+      inversion: the coupled planner's inversion (:class:`~.records.InversionStage`,
+        :mod:`flexgps.planning.inversion`), None for the 'free' and 'rigid' models.
     """
 
     scenario: Scenario
@@ -111,6 +120,7 @@ class ChainPlan:
     run_time_s: float
     dynamics: DynamicsCheck | None = None
     simulation: Any = dataclasses.field(default=None, repr=False, compare=False)
+    inversion: InversionStage | None = None
 
     @property
     def links(self) -> int:
@@ -169,11 +179,12 @@ def _oracle(prep: ChainPrepared, theta: np.ndarray, joint_step: np.ndarray) -> C
     )
 
 
-def body_clearance(prep: ChainPrepared, theta: np.ndarray) -> np.ndarray | None:
+def body_clearance(prep: ChainPrepared, theta: np.ndarray, eta=None) -> np.ndarray | None:
     """Signed distance (m) of every link to every obstacle at each sample, (N, M, n).
 
     Each link is the polyline through :data:`STATIONS` points of its deflected curve under the
-    planner's sampling model, thickened by the scenario's ``link_radius``; obstacles are the
+    planner's sampling model (or, given ``eta`` (N, modes), the coupled model's modal
+    coordinates at the samples), thickened by the scenario's ``link_radius``; obstacles are the
     exact shapes inflated by their margins (as :func:`flexgps.planning.evaluate.body_clearance`).
     None without obstacles.
     """
@@ -183,15 +194,18 @@ def body_clearance(prep: ChainPrepared, theta: np.ndarray) -> np.ndarray | None:
     lengths = s.arm.lengths
     stations = np.linspace(0.0, 1.0, STATIONS)[None, :] * lengths[:, None]  # (n, S)
     with jax.enable_x64(True):
-        w = chain_deflection.body_deflection(prep.deflection, stations, prep.t)
+        if eta is None:
+            w = chain_deflection.body_deflection(prep.deflection, stations, prep.t)
+        else:
+            w = chain_deflection.modal_body_deflection(prep.deflection, stations, eta)
         pts = np.asarray(ck.body_points(theta, lengths, stations, w, prep.end_slope))
     parts = tuple(pts[:, j] for j in range(lengths.shape[0]))
     return evaluate.body_distances(evaluate.exact_shapes(s.obstacles), link_radii(s), parts)
 
 
-def _clearance(prep: ChainPrepared, tip: np.ndarray, theta: np.ndarray) -> Clearance:
+def _clearance(prep: ChainPrepared, tip: np.ndarray, theta: np.ndarray, eta=None) -> Clearance:
     s, avoid = prep.scenario, prep.avoidance
-    body = body_clearance(prep, theta)
+    body = body_clearance(prep, theta, eta)
     arm = None if body is None else body.min(axis=(1, 2))
     return Clearance(
         moved=np.zeros(prep.t.shape, bool) if avoid is None else np.asarray(avoid.moved),
@@ -203,12 +217,35 @@ def _clearance(prep: ChainPrepared, tip: np.ndarray, theta: np.ndarray) -> Clear
     )
 
 
+def _coupled(prep: ChainPrepared, theta: np.ndarray):
+    """The rigid plan inverted through the coupled model (:func:`.inversion.invert`):
+    ``(theta, stage, prep with the coupled end deflections and slopes at the samples, the modal
+    coordinates there (N, modes), the judge's (simulation, desired, note))``."""
+    s = prep.scenario
+    t0 = time.perf_counter()
+    theta, stage = inversion.invert(s, prep.t, theta, prep.targets)
+    stage = dataclasses.replace(stage, time_s=time.perf_counter() - t0)
+    simulated = simulate_plan(s, prep.t, theta, prep.targets)
+    sim = simulated[0]
+    at = chain_grid(s.arm, prep.t, dt=s.dynamics.dt, settle=s.dynamics.settle).sample_indices()
+    prep = prep._replace(end_w=sim.end_w[at].astype(float),
+                         end_slope=sim.end_slope[at].astype(float))
+    return theta, stage, prep, sim.eta[at], simulated
+
+
 def assemble_chain(prep: ChainPrepared, seed: int, trace, compile_s: float,
                    run_s: float) -> ChainPlan:
-    """Turn the compiled chain planner's per-point trace into a :class:`ChainPlan` (host side)."""
+    """Turn the compiled chain planner's per-point trace into a :class:`ChainPlan` (host side).
+
+    With ``deflection = 'coupled'`` the trace is the rigid plan; it is inverted through the
+    coupled model here, and the plan's tip, error, oracle gap and clearance at the samples are
+    then the coupled model's."""
     s = prep.scenario
     tr = jax.tree_util.tree_map(np.asarray, trace)
     theta = tr.theta.astype(float)
+    stage = eta = simulated = None
+    if s.deflection == "coupled":
+        theta, stage, prep, eta, simulated = _coupled(prep, theta)
     lengths = s.arm.lengths
     with jax.enable_x64(True):
         tip = np.asarray(ck.tip_position(theta, lengths, prep.end_w, prep.end_slope))
@@ -216,9 +253,11 @@ def assemble_chain(prep: ChainPrepared, seed: int, trace, compile_s: float,
     prev = np.concatenate([np.asarray(s.theta0)[None], theta[:-1]], axis=0)
     joint_step = np.sum((theta - prev) ** 2, axis=-1)
     oracle = _oracle(prep, theta, joint_step)
-    clear = _clearance(prep, tip, theta)
+    clear = _clearance(prep, tip, theta, eta)
     ps_stage = _ps_stage(tr)
     threshold = evaluate.error_threshold(s.planner.pattern_search.mesh_tolerance, s.arm.reach, 0)
+    if stage is not None:  # its samples trade the error for the motion: judged by the tolerance
+        threshold = max(threshold, s.dynamics.error_tolerance)
     messages = list(prep.warnings)
     messages += evaluate.diagnose(
         prep.t, error, ps_stage.exit, 0, threshold=threshold, hybrid=s.planner.hybrid
@@ -230,15 +269,19 @@ def assemble_chain(prep: ChainPrepared, seed: int, trace, compile_s: float,
             f"first t = {prep.t[first]:g} s (depth {-clear.arm[first]:.3g} m); the planner keeps "
             "only the tip out of obstacles"
         )
-    dynamics, lines, simulation = judge_chain(s, prep.t, theta, prep.targets, prep.deflection,
-                                              float(np.max(error)))
+    if stage is not None:
+        messages += inversion.diagnose(stage)
+    dynamics, lines, simulation = judge_chain(
+        s, prep.t, theta, prep.targets, None if stage is not None else prep.deflection,
+        float(np.max(error)), simulated=simulated,
+    )
     messages += lines
     return ChainPlan(
         scenario=s, seed=int(seed), t=prep.t, desired=prep.targets, tip=tip, theta=theta,
         end_w=prep.end_w, end_slope=prep.end_slope, error=error, joint_step=joint_step,
         ga=_ga_stage(tr), pattern_search=ps_stage, oracle=oracle, clearance=clear,
         warnings=tuple(messages), compile_time_s=float(compile_s), run_time_s=float(run_s),
-        dynamics=dynamics, simulation=simulation,
+        dynamics=dynamics, simulation=simulation, inversion=stage,
     )
 
 

@@ -35,17 +35,23 @@ def batched(keys, problem: ChainProblem, options):
     return jax.vmap(chain_plan_arrays, in_axes=(0, axes, None))(keys, problem, options)
 
 
-def summarise(prep: ChainPrepared, c1s, seeds, trace) -> dict[str, Any]:
+def summarise(prep: ChainPrepared, c1s, seeds, trace, *, theta=None, ends=None
+              ) -> dict[str, Any]:
     """Per-member statistics of a batched chain trace (host side), the sweep's fields.
 
     ``theta`` is (M, N, n); ``branch`` is :data:`NO_BRANCH` and ``branch_flips`` 0 for every
     member; ``oracle_total_joint_displacement`` (M,) is the oracle chain's ΣDj, rad².
+
+    ``theta`` (M, N, n) rad and ``ends`` (every link's end deflection and slope (M, N, n) each,
+    m and rad) replace the trace's angles and the prepared deflection: the coupled planner's
+    members (:func:`flexgps.planning.inversion.invert_batch`).
     """
     s = prep.scenario
     tr = jax.tree_util.tree_map(np.asarray, trace)
-    theta = tr.theta.astype(float)  # (M, N, n)
+    theta = tr.theta.astype(float) if theta is None else theta  # (M, N, n)
+    end_w, end_slope = (prep.end_w, prep.end_slope) if ends is None else ends
     with jax.enable_x64(True):
-        tip = np.asarray(ck.tip_position(theta, s.arm.lengths, prep.end_w, prep.end_slope))
+        tip = np.asarray(ck.tip_position(theta, s.arm.lengths, end_w, end_slope))
     error = np.linalg.norm(tip - prep.targets[None], axis=-1)
     theta0 = np.broadcast_to(np.asarray(s.theta0), theta[:, :1].shape)
     dj = np.sum((theta - np.concatenate([theta0, theta[:, :-1]], axis=1)) ** 2, axis=-1)

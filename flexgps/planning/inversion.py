@@ -27,6 +27,13 @@ correction cannot (tip tracking of a flexible link is non-minimum-phase; the nai
 then keeps the part of the solver's step that raises neither maximum the judge reports, so the
 coupled plan is never worse than its start on them. Measured on the paper's arm, a 2 s smooth
 line of 41 samples: the rigid plan's 6.1 mm coupled error falls to 0.165 mm in four steps.
+
+The same inversion takes a chain of links (DESIGN §10): θ_k is then (n,), the simulation
+:func:`flexgps.physics.chain_dynamics.chain_trajectory`, chosen by the model's type. Its
+Jacobian goes through a custom JVP of the chain's modal rows (:mod:`flexgps.physics._chain_motion`;
+measured for a 41-sample three-link plan, 117 unknowns: 13.5 s → 1.0 s a Jacobian). Measured on
+``three-link-fast-line`` (seed 0): the rigid plan's 62.4 mm coupled error falls to 1.31 mm in ten
+steps, its residual vibration from 33.5 to 0.50 mm.
 """
 
 from __future__ import annotations
@@ -40,7 +47,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from flexgps.optim import least_squares as ls
-from flexgps.physics import dynamics
+from flexgps.physics import _chain_energy, chain_dynamics, dynamics
+from flexgps.physics.chain import Chain
 from flexgps.planning import coupled
 from flexgps.planning.records import InversionStage
 from flexgps.planning.scenarios import Scenario
@@ -55,7 +63,8 @@ class Target(NamedTuple):
     """The arrays of one inversion (a pytree; a sweep vmaps over ``c1``).
 
     Attributes:
-      theta: (n, 2) the start plan's joint samples, rad (its ends stay).
+      theta: (n, J) the start plan's joint samples, rad (its ends stay); J joints (2 for the
+        two-link arm, the chain's n for a chain of links).
       desired: (T, 2) the path on the fine grid, m; weight: (T,) 1/m, each instant's error
         weight, √(1/(2·T_phase·E_phase,ref)) (√(1/(T·E_ref)) without a settle).
       c1: () weight of the error term (C2 = 1 − C1); dj_ref: () rad².
@@ -71,13 +80,34 @@ class Target(NamedTuple):
 
 
 def _samples(theta_start, x):
-    return jnp.concatenate([theta_start[:1], x.reshape(-1, 2), theta_start[-1:]])
+    return jnp.concatenate([theta_start[:1], x.reshape(-1, theta_start.shape[1]),
+                            theta_start[-1:]])
+
+
+def _trajectory(coef, g, theta, *, steps: int, jumps: bool):
+    """The coupled simulation of ``theta`` on ``g``: the two-link arm's
+    (:func:`flexgps.physics.dynamics.trajectory`) or a chain's
+    (:func:`flexgps.physics.chain_dynamics.chain_trajectory`), chosen by the model's type (static
+    under ``jit``). Both carry ``tip`` (T, 2), m."""
+    if isinstance(coef, _chain_energy.ChainModel):
+        return chain_dynamics.chain_trajectory(coef, g, theta, steps=steps, jumps=jumps)
+    return dynamics.trajectory(coef, g, theta, steps=steps, jumps=jumps)
+
+
+def _sampled(sim, indices, axis: int = 0):
+    """The deflection at the sample instants (``indices`` into the grid's ``axis``): the
+    two-link arm's w(L2, t_k) (n,), m, or a chain's (end_w, end_slope) (n, links) each, m and
+    rad."""
+    take = lambda v: jnp.take(v, indices, axis=axis)  # noqa: E731
+    if isinstance(sim, chain_dynamics.ChainTrajectory):
+        return take(sim.end_w), take(sim.end_slope)
+    return take(sim.w_tip)
 
 
 def _residuals(coef, g: dynamics.Grid, steps: int, jumps: bool, target: Target, x):
     """(the residual vector r, J = ‖r‖², and the tip's distance to the path (T,), m)."""
     theta = _samples(target.theta, x)
-    sim = dynamics.trajectory(coef, g, theta, steps=steps, jumps=jumps)
+    sim = _trajectory(coef, g, theta, steps=steps, jumps=jumps)
     diff = sim.tip - target.desired
     err = (diff * target.weight[:, None]).ravel()
     dj = jnp.diff(theta, axis=0).ravel() / jnp.sqrt(target.dj_ref)
@@ -131,7 +161,7 @@ def _invert_one(coef, g, target: Target, *, steps, jumps, options):
 _invert = jax.jit(_invert_one, static_argnames=("steps", "jumps", "options"))
 
 
-_simulate = jax.jit(dynamics.trajectory, static_argnames=("steps", "jumps"))
+_simulate = jax.jit(_trajectory, static_argnames=("steps", "jumps"))
 
 
 def _traced_grid(g: dynamics.Grid) -> dynamics.Grid:
@@ -145,6 +175,29 @@ def _traced_grid(g: dynamics.Grid) -> dynamics.Grid:
     )
 
 
+def model_and_grid(scenario: Scenario, t):
+    """(the coupled model's arrays, the fine grid) of the scenario's arm at sample times ``t``
+    (s): :func:`flexgps.physics.dynamics.coefficients` and ``grid`` for the two-link arm,
+    :func:`~flexgps.physics.chain_dynamics.chain_model` and ``chain_grid`` for a chain."""
+    opts, arm = scenario.dynamics, scenario.arm
+    if isinstance(arm, Chain):
+        g = chain_dynamics.chain_grid(arm, t, dt=opts.dt, settle=opts.settle)
+        return jax.tree.map(jnp.asarray, chain_dynamics.chain_model(arm)), g
+    g = dynamics.grid(arm, t, dt=opts.dt, settle=opts.settle)
+    return jax.tree.map(jnp.asarray, dynamics.coefficients(arm)), g
+
+
+def residual_vibration(sim, desired, settle) -> float | None:
+    """The start plan's residual vibration over the settle instants (T,) bool, m, as its judge
+    reads it: the two-link arm's max |w(L2, t)|, a chain's max ‖tip − goal‖
+    (:mod:`flexgps.planning.chain_judge`); None without a settle."""
+    if not settle.any():
+        return None
+    if isinstance(sim, chain_dynamics.ChainTrajectory):
+        return float(np.max(np.linalg.norm(sim.tip[settle] - desired[-1], axis=-1)))
+    return float(np.max(np.abs(sim.w_tip[settle])))
+
+
 def setup(scenario: Scenario, t, theta_start, targets, c1=None, desired=None):
     """(coef, grid, Target, start simulation) for :func:`invert`, at Python level.
 
@@ -152,11 +205,10 @@ def setup(scenario: Scenario, t, theta_start, targets, c1=None, desired=None):
     the fine-grid path of an earlier call on the same scenario and ``t`` (a sweep's members
     share it; building it pushes thousands of points out of the obstacles).
     """
-    opts, arm = scenario.dynamics, scenario.arm
+    opts = scenario.dynamics
     t = np.asarray(t, dtype=float)
     theta_start = np.asarray(theta_start, dtype=float)
-    g = dynamics.grid(arm, t, dt=opts.dt, settle=opts.settle)
-    coef = jax.tree.map(jnp.asarray, dynamics.coefficients(arm))
+    coef, g = model_and_grid(scenario, t)
     start = _simulate(
         coef, _traced_grid(g), jnp.asarray(theta_start), steps=g.steps, jumps=opts.jumps
     )
@@ -184,12 +236,13 @@ def setup(scenario: Scenario, t, theta_start, targets, c1=None, desired=None):
 
 
 def invert(scenario: Scenario, t, theta_start, targets) -> tuple[np.ndarray, InversionStage]:
-    """The coupled plan's joint samples (n, 2) from a start plan, and the stage's record.
+    """The coupled plan's joint samples (n, J) from a start plan, and the stage's record.
 
     Args:
-      scenario: its arm, path, dynamics options (grid, jumps), ``c1`` and
-        ``planner.inversion`` (:class:`~flexgps.optim.least_squares.LMOptions`).
-      t: (n,) s; theta_start: (n, 2) rad, the rigid plan; targets: (n, 2) m, the sampled path.
+      scenario: its arm (the two-link arm, J = 2, or a chain of J links), path, dynamics
+        options (grid, jumps), ``c1`` and ``planner.inversion``
+        (:class:`~flexgps.optim.least_squares.LMOptions`).
+      t: (n,) s; theta_start: (n, J) rad, the rigid plan; targets: (n, 2) m, the sampled path.
     """
     coef, g, target, start = setup(scenario, t, theta_start, targets)
     options = scenario.planner.inversion
@@ -212,35 +265,36 @@ def invert(scenario: Scenario, t, theta_start, targets) -> tuple[np.ndarray, Inv
         cost=2.0 * float(result.cost),
         history=2.0 * result.history.astype(float),
         start_max_error_m=float(np.max(start_err[motion])),
-        start_residual_vibration_m=float(np.max(np.abs(start.w_tip[~motion])))
-        if (~motion).any()
-        else None,
+        start_residual_vibration_m=residual_vibration(start, np.asarray(target.desired),
+                                                      ~motion),
         step_fraction=float(alpha),
     )
     return np.asarray(theta, dtype=float), stage
 
 
 @functools.partial(jax.jit, static_argnames=("steps", "jumps", "options"))
-def _invert_batch(coef, g, targets: Target, *, steps, jumps, options):
-    """:func:`_invert` vmapped over members (every leaf of ``targets`` has a leading axis M)."""
+def _invert_batch(coef, g, targets: Target, indices, *, steps, jumps, options):
+    """:func:`_invert` vmapped over members (every leaf of ``targets`` has a leading axis M),
+    with the members' deflection at the grid instants ``indices`` (the samples)."""
 
     def one(target):
         return _invert_one(coef, g, target, steps=steps, jumps=jumps, options=options)
 
     theta, result, _ = jax.vmap(one)(targets)
-    sim = jax.vmap(lambda th: dynamics.trajectory(coef, g, th, steps=steps, jumps=jumps))(theta)
-    return theta, result, sim.w_tip
+    sim = jax.vmap(lambda th: _trajectory(coef, g, th, steps=steps, jumps=jumps))(theta)
+    return theta, result, _sampled(sim, indices, axis=1)
 
 
 def invert_batch(scenario: Scenario, t, thetas, targets, c1s):
     """:func:`invert` of M start plans at once (a sweep's members), in one vmapped call.
 
     Args:
-      thetas: (M, n, 2) the members' rigid plans, rad; c1s: (M,) their weights.
+      thetas: (M, n, J) the members' rigid plans, rad; c1s: (M,) their weights.
 
     Returns:
-      ``(theta (M, n, 2), w_tips (M, n) the coupled w(L2, t_k) at the samples, m,
-      exit (M,) names)``.
+      ``(theta (M, n, J), deflection at the samples, exit (M,) names)``; the deflection is the
+      two-link arm's coupled w(L2, t_k) (M, n), m, or a chain's (end_w, end_slope) (M, n, J)
+      each, m and rad.
     """
     thetas = np.asarray(thetas, dtype=float)
     first = setup(scenario, t, thetas[0], targets, c1=c1s[0])[:3]
@@ -254,11 +308,12 @@ def invert_batch(scenario: Scenario, t, thetas, targets, c1s):
         coef,
         _traced_grid(g),
         stacked,
+        jnp.asarray(g.sample_indices()),
         steps=g.steps,
         jumps=scenario.dynamics.jumps,
         options=scenario.planner.inversion,
     )
-    w = np.asarray(w)[:, g.sample_indices()]
+    w = jax.tree.map(lambda v: np.asarray(v, dtype=float), w)
     exits = tuple(ls.EXIT_REASONS[int(c)] for c in np.asarray(result.exit_reason))
     return np.asarray(theta, dtype=float), w, exits
 
@@ -281,4 +336,5 @@ def diagnose(stage: InversionStage) -> list[str]:
     return lines
 
 
-__all__ = ["Target", "diagnose", "invert", "invert_batch", "setup"]
+__all__ = ["Target", "diagnose", "invert", "invert_batch", "model_and_grid", "residual_vibration",
+           "setup"]

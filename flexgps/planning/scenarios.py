@@ -185,11 +185,6 @@ class Scenario:
                 )
         put("link_radius", _link_radius(self.link_radius, n))
         checks.choice(self.deflection, "Scenario.deflection", PLANNING_MODELS)
-        if chain and self.deflection == "coupled":
-            raise ScenarioError(
-                f"Scenario.deflection 'coupled' is not available for a chain of {n} "
-                "links yet (the coupled model for chains is being built): use 'free' or 'rigid'"
-            )
         put("delta0", checks.real(self.delta0, "Scenario.delta0", unit="m"))
         if not callable(self.w0):
             checks.choice(self.w0, "Scenario.w0", W0_SHAPES)
