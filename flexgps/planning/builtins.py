@@ -4,11 +4,13 @@
 its planner settings; ``fast-line``, ``fast-circle``, ``fast-obstacle`` move the paper's arm along
 the same paths fast enough that the link's bending matters, and plan under the coupled model;
 ``three-link-line``, ``three-link-obstacle-1``, ``three-link-obstacle-2``, ``four-link-line`` plan
-the paper's line and obstacle cases on redundant chains of links (issue 12).
+the paper's line and obstacle cases on redundant chains of links (issue 12), and
+``three-link-fast-line`` plans fast-line's motion on three links under the coupled model.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from flexgps.geometry import obstacles
@@ -149,7 +151,7 @@ _START_DEG = {
 }
 
 
-def _redundant(name, arm, path, start, obstacle_list=(), description=""):
+def _redundant(name, arm, path, start, obstacle_list=(), description="", **fields):
     return Scenario(
         name=name,
         path=path,
@@ -158,6 +160,7 @@ def _redundant(name, arm, path, start, obstacle_list=(), description=""):
         obstacles=tuple(obstacle_list),
         planner=PAPER_PLANNER,
         description=description,
+        **fields,
     )
 
 
@@ -183,6 +186,15 @@ def _redundant_builtins() -> dict[str, Scenario]:
         "four-link-line": _redundant(
             "four-link-line", FOUR_LINK, line, "four-link-line",
             description="paper-line on four links (0.25 + 0.25 m rigid, 0.375 + 0.375 m flexible).",
+        ),
+        # fast-line's motion (2 s, smooth, 1 s settle, C1 = 0.9) on three links, planned under
+        # the coupled model: measured, seed 0, the rigid plan's coupled tip error 62 mm.
+        "three-link-fast-line": _redundant(
+            "three-link-fast-line", THREE_LINK,
+            dataclasses.replace(line, points=41, duration=2.0, timing="smooth"),
+            "three-link-line", c1=0.9, deflection="coupled", dynamics=FAST_DYNAMICS,
+            description="fast-line (2 s, rest to rest) on three links, planned under the "
+            "coupled model.",
         ),
     }
 
