@@ -228,6 +228,7 @@ def test_cli_animate_and_run_animate(run_folder, tmp_path, capsys):
         (["animate", "paper-line", "--speed", "0"], "--speed must be a positive"),
         (["animate", "paper-line", "--fps", "nan"], "--fps must be a positive"),
         (["animate", "no-such-case"], "unknown scenario 'no-such-case'"),
+        (["animate", "three-link-line"], "draws the two-link arm only"),  # before planning
         (["run", "paper-line", "--speed", "2"], "--speed applies to the animation: add --animate"),
     ],
 )

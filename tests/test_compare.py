@@ -201,6 +201,7 @@ def test_cli_compare_writes_the_table_csv_json_and_figure(tmp_path, capsys):
         ["compare", "no-such-scenario"],
         ["compare", "paper-line", "--only", "rigid,zvd"],
         ["compare", "paper-line", "--seed", "-3"],
+        ["compare", "three-link-line"],  # a chain: the shapers take the two-link arm
     ],
 )
 def test_cli_compare_bad_input_is_one_line_and_status_2(argv, capsys, tmp_path):

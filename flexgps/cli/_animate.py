@@ -137,6 +137,13 @@ def _plan(args):
     scenario = planning.load_scenario(args.scenario)
     overrides = _overrides(args)
     sc = planning.apply_overrides(scenario, **overrides) if overrides else scenario
+    from flexgps.physics.chain import Chain
+
+    if isinstance(sc.arm, Chain):  # refused before planning, as `flexgps run --animate` does
+        raise ValueError(
+            f"animate draws the two-link arm only; {sc.name} is a chain of {sc.arm.n} links "
+            "(flexgps run writes its motion to dynamics.csv and dynamics.png)"
+        )
     seed = 0 if args.seed is None else args.seed
     progress(args, f"flexgps: planning {sc.name} ({sc.path.points} points), seed {seed}")
     with warnings.catch_warnings():  # the plan's warnings belong to `flexgps run`

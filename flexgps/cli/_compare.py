@@ -80,6 +80,7 @@ def cmd_compare(args) -> int:
     scenario = planning.load_scenario(args.scenario)
     overrides = _overrides(args, c1=False)
     sc = planning.apply_overrides(scenario, **overrides) if overrides else scenario
+    comparison.check_two_link(sc)
     out = Path(args.out)
     check_output_folder(out)  # before planning, not after it
     progress(args, f"flexgps: comparing {', '.join(args.only)} on {sc.name}, seed {args.seed}")

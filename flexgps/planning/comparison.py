@@ -31,13 +31,15 @@ import numpy as np
 
 from flexgps.geometry.obstacles import EndpointInsideWarning
 from flexgps.physics import Simulation, dynamics, kinematics
+from flexgps.physics.chain import Chain
 from flexgps.planning import coupled, shaping
 from flexgps.planning._plan import Plan, PlanWarning, check_seed, plan
 from flexgps.planning.scenarios import Scenario, build_path
 from flexgps.planning.simulation import simulate
 from flexgps.planning.toml import load_scenario
 
-__all__ = ["COLUMNS", "GEOMETRIC_POINTS", "METHODS", "Comparison", "MethodResult", "compare"]
+__all__ = ["COLUMNS", "GEOMETRIC_POINTS", "METHODS", "Comparison", "MethodResult", "check_two_link",
+           "compare"]
 
 #: The compared methods, in table order: three planning models, then the rigid plan shaped.
 METHODS = ("free", "rigid", "coupled", "rigid+zv", "rigid+zvd")
@@ -313,6 +315,18 @@ def _plan(scenario: Scenario, deflection: str, seed: int):
     return made, time.perf_counter() - t0
 
 
+def check_two_link(scenario: Scenario) -> None:
+    """Raise ValueError, naming the scenario, unless its arm is the paper's two-link arm: the
+    input shapers and the comparison's columns (w(L2, t), the elbow branch) are the two-link
+    arm's."""
+    if isinstance(scenario.arm, Chain):
+        raise ValueError(
+            f"compare: scenario {scenario.name!r} is a chain of {scenario.arm.n} links; the "
+            "comparison of deflection models and input shapers takes the paper's two-link arm "
+            "(plan a chain under each model with flexgps.plan(scenario, deflection=...))"
+        )
+
+
 def compare(
     scenario: Scenario | str | os.PathLike, seed: int = 0, *, methods: Sequence[str] = METHODS
 ) -> Comparison:
@@ -336,6 +350,7 @@ def compare(
             f"compare: scenario must be a Scenario, a name or a .toml path, got "
             f"{type(scenario).__name__}"
         )
+    check_two_link(scenario)
     methods = _methods(methods)
     plans: dict[str, Plan] = {}
     walls: dict[str, float] = {}
