@@ -2,8 +2,9 @@
 
 The public namespace for obstacles; the code lives in one private module per concept:
 ``_shapes`` (the dataclasses and the circles that model triangles), ``_distance`` (signed
-distance, containment, clearance; numpy or jittable JAX) and ``_avoidance`` (push-out, paper
-eqs. 16-18, and the path pipeline). Derivations are in docs/geometry.md.
+distance, containment, clearance; numpy or jittable JAX), ``_avoidance`` (push-out, paper
+eqs. 16-18, and the path pipeline) and ``_detour`` (detours whose chords stay out of the
+obstacles). Derivations are in docs/geometry.md.
 """
 
 from flexgps.geometry._avoidance import (
@@ -15,6 +16,7 @@ from flexgps.geometry._avoidance import (
     paper_push_out,
     push_out,
 )
+from flexgps.geometry._detour import DetourResult, chord_clearance, follow_boundaries
 from flexgps.geometry._distance import clearance, contains, signed_distance
 from flexgps.geometry._shapes import (
     APPROXIMATIONS,
@@ -32,6 +34,7 @@ __all__ = [
     "APPROXIMATIONS",
     "AvoidanceResult",
     "Circle",
+    "DetourResult",
     "EndpointInsideWarning",
     "Obstacle",
     "ObstacleError",
@@ -41,10 +44,12 @@ __all__ = [
     "avoid_obstacles",
     "boundary",
     "centroid_circle",
+    "chord_clearance",
     "circumcircle",
     "clear_path",
     "clearance",
     "contains",
+    "follow_boundaries",
     "paper_push_out",
     "push_out",
     "signed_distance",
