@@ -179,6 +179,7 @@ def schema() -> dict[str, dict[str, Key]]:
         "avoidance": {
             "intermediate": scenario_key("intermediate", "intermediate"),
             "max_iterations": scenario_key("max_iterations", "avoidance_iterations"),
+            "detour": scenario_key("detour", "detour"),
         },
         "ga": {**_keys_of(ga.GAOptions), **_keys_of(ga.GAParams)},
         "pattern_search": _keys_of(ps.PSOptions),

@@ -19,6 +19,7 @@ shapes: exact segment/polyline distances per obstacle and part, and every interv
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import jax
@@ -55,23 +56,44 @@ def fine_desired(scenario: Scenario, t, targets, sim_t) -> tuple[np.ndarray, str
     continuous path at exactly those instants; the settle phase holds the path's end. Where the
     fine push-out cannot clear a point, the sampled ``targets`` (n, 2) are joined linearly
     instead and the note says so.
+
+    With ``scenario.detour`` the samples walk round the obstacles on chords that stay out of
+    them (:func:`flexgps.geometry.obstacles.follow_boundaries`); a detour of the fine path
+    would walk round at its own timing, so between samples the detour moved the desired path
+    is their chord instead (the pushed-out fine path elsewhere).
     """
     t, sim_t = np.asarray(t, dtype=float), np.asarray(sim_t, dtype=float)
     motion = int(np.count_nonzero(in_motion(t, sim_t)))
     note = ""
+    detour = scenario.detour and bool(scenario.obstacles)
     try:
         with warnings.catch_warnings():  # the coarse path's checks already reported these
             warnings.simplefilter("ignore", obstacles.EndpointInsideWarning)
-            path, _ = build_path(scenario, points=motion)
+            pushed = dataclasses.replace(scenario, detour=False) if detour else scenario
+            path, _ = build_path(pushed, points=motion)
+            if detour:
+                coarse, _ = build_path(pushed)
         xy = np.asarray(path.xy, dtype=float)
         if not np.allclose(path.t + t[0], sim_t[:motion], rtol=0.0, atol=1e-9):
             raise ValueError("the fine path's instants are not the grid's")
+        if detour:
+            xy = _detour_chords(t, np.asarray(targets, float), coarse.xy, sim_t[:motion], xy)
     except ValueError as err:  # ObstacleError is a ValueError
         targets = np.asarray(targets, dtype=float)
         xy = np.stack([np.interp(sim_t[:motion], t, c) for c in targets.T], axis=-1)
         note = f"the fine-grid desired path joins the samples linearly ({err})"
     held = np.broadcast_to(xy[-1], (sim_t.shape[0] - motion, 2))
     return np.concatenate([xy, held], axis=0), note
+
+
+def _detour_chords(t, targets, pushed, fine_t, xy):
+    """``xy`` (T, 2) with its instants between samples that the detour moved (``targets`` (n, 2)
+    differing from the pushed-out ``pushed``) on the samples' chords, joined linearly in time."""
+    moved = np.any(targets != pushed, axis=-1)
+    span = moved[:-1] | moved[1:]  # (n − 1,) the intervals next to a moved sample
+    k = np.clip(np.searchsorted(t, fine_t, side="right") - 1, 0, t.shape[0] - 2)
+    chord = np.stack([np.interp(fine_t, t, c) for c in targets.T], axis=-1)
+    return np.where(span[k][:, None], chord, xy)
 
 
 def in_motion(t: np.ndarray, sim_t: np.ndarray) -> np.ndarray:

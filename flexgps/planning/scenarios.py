@@ -13,11 +13,12 @@ from typing import Any
 import numpy as np
 
 from flexgps import _checks as checks
-from flexgps.geometry import obstacles, paths
+from flexgps.geometry import paths
 from flexgps.optim import ga
 from flexgps.physics.arm import Arm
 from flexgps.physics.chain import Chain
 from flexgps.physics.deflection import W0_SHAPES
+from flexgps.planning._desired_path import build_path as build_path  # re-exported
 from flexgps.planning._errors import ScenarioError
 from flexgps.planning._sizes import check_simulation_size, check_sizes  # the size bounds
 from flexgps.planning.options import DynamicsOptions, PlannerOptions
@@ -122,14 +123,18 @@ class Scenario:
         Reported only: the planner does not use it.
       deflection: 'free' (the paper's free vibration from w0, default), 'rigid' (w ≡ 0) or
         'coupled' (the rigid plan, then inverted through the motion-driven model so the tip
-        stays on the path when the link really bends; :mod:`flexgps.planning.inversion`; not
-        yet for a chain).
+        stays on the path when the link really bends; :mod:`flexgps.planning.inversion`; any
+        arm, a chain of links too).
       w0: initial shape of the free vibration: 'tip-load' (default), 'zero' or 'mode'.
       delta0: tip value of the initial shape, m.
       mode: the mode (1-based) used by w0 = 'mode' (a chain: of every flexible link, at most
         the fewest modes among them).
       intermediate: intermediate points between start and goal in the obstacle pipeline.
       avoidance_iterations: bound on the push-out re-checks.
+      detour: after the push-out, walk the runs of samples whose straight chords still cut an
+        obstacle round its inflated boundary, same times, every chord outside it
+        (:func:`flexgps.geometry.obstacles.follow_boundaries`); off by default for now (the
+        paper's push-out; the built-ins' measured numbers are its).
       planner: the planner's static options (:class:`flexgps.planning.PlannerOptions`).
       ga_params: numeric GA hyper-parameters (:class:`flexgps.ga.GAParams`).
       dynamics: how the plan is judged under the coupled model
@@ -154,6 +159,7 @@ class Scenario:
     dynamics: DynamicsOptions = dataclasses.field(default_factory=DynamicsOptions)
     description: str = ""
     link_radius: float | tuple[float, ...] = 0.0
+    detour: bool = False
 
     def __post_init__(self):
         put = functools.partial(object.__setattr__, self)
@@ -197,6 +203,7 @@ class Scenario:
             "avoidance_iterations",
             checks.integer(self.avoidance_iterations, "Scenario.avoidance_iterations", minimum=1),
         )
+        put("detour", checks.boolean(self.detour, "Scenario.detour"))
         if not isinstance(self.planner, PlannerOptions):
             raise TypeError(
                 f"Scenario.planner must be a PlannerOptions, got {type(self.planner).__name__}"
@@ -344,47 +351,3 @@ def apply_overrides(scenario: Scenario, **overrides) -> Scenario:
         raise
     except ValueError as err:
         raise ScenarioError(str(err)) from None
-
-
-def build_path(scenario: Scenario, *, points: int | None = None):
-    """The desired tip path after obstacle avoidance.
-
-    ``points`` (default: the scenario's) samples the same continuous path more finely: the
-    coupled judge's fine grid (:mod:`flexgps.planning.coupled`).
-
-    Returns ``(path, avoidance)``: a :class:`flexgps.geometry.paths.Path` and the
-    :class:`flexgps.geometry.obstacles.AvoidanceResult` (None without obstacles).
-    """
-    spec = scenario.path
-    if points is not None:
-        spec = dataclasses.replace(spec, points=points)
-    common = {"points": spec.points, "duration": spec.duration, "timing": spec.timing}
-    if scenario.obstacles and spec.kind == "line":
-        result = obstacles.avoid_obstacles(
-            spec.start,
-            spec.end,
-            scenario.obstacles,
-            intermediate=scenario.intermediate,
-            max_iterations=scenario.avoidance_iterations,
-            **common,
-        )
-        return result.path, result
-    if spec.kind == "line":
-        path = paths.line(spec.start, spec.end, **common)
-    elif spec.kind == "circle":
-        path = paths.circle(
-            spec.center,
-            spec.radius,
-            start_angle_deg=spec.start_angle_deg,
-            turns=spec.turns,
-            clockwise=spec.clockwise,
-            **common,
-        )
-    else:
-        path = paths.waypoints(spec.waypoints, **common)
-    if not scenario.obstacles:
-        return path, None
-    result = obstacles.clear_path(
-        path, scenario.obstacles, max_iterations=scenario.avoidance_iterations
-    )
-    return result.path, result

@@ -93,6 +93,7 @@ _SCENARIO_PREFIXES = {
     "Scenario.theta0": "[initial] theta",
     "Scenario.intermediate": "[avoidance] intermediate",
     "Scenario.avoidance_iterations": "[avoidance] max_iterations",
+    "Scenario.detour": "[avoidance] detour",
     "Scenario.arm": "[arm]",
     **{f"Scenario.{k}": f"[arm] {k}" for k in _ARM_SCENARIO_FIELDS},
 }
