@@ -119,18 +119,20 @@ def _refine(f_ps, res, lower, upper, options: PlannerOptions):
 
 
 def _sequential(key, problem: Problem, options: PlannerOptions) -> PointTrace:
-    targets, w_tips, theta0, c1, L1, L2, ga_params = problem
+    targets, w_tips, theta0, c1, L1, L2, ga_params, branches = problem
     keys = jax.random.split(key, targets.shape[0])
 
     def body(prev, inputs):
-        k_key, target, w = inputs
+        k_key, target, w, branch = inputs
         lower, upper = _window(prev, options)
 
         def f_ga(x):
-            return fit.point_fitness(x, target, prev, w, c1, L1, L2)
+            return fit.point_fitness(x, target, prev, w, c1, L1, L2) + fit.branch_penalty(
+                x, branch, w, L2)
 
         def f_ps(x):
-            return fit.tracking_error(x, target, w, L1, L2)
+            return fit.tracking_error(x, target, w, L1, L2) + fit.branch_penalty(
+                x, branch, w, L2)
 
         res = ga.run(k_key, f_ga, lower, upper, options.ga, ga_params)
         ga_err = fit.tracking_error(res.x, target, w, L1, L2)
@@ -144,12 +146,12 @@ def _sequential(key, problem: Problem, options: PlannerOptions) -> PointTrace:
         theta = trace.theta
         return theta, trace
 
-    _, trace = jax.lax.scan(body, theta0, (keys, targets, w_tips))
+    _, trace = jax.lax.scan(body, theta0, (keys, targets, w_tips, branches))
     return trace
 
 
 def _whole_path(key, problem: Problem, options: PlannerOptions) -> PointTrace:
-    targets, w_tips, theta0, c1, L1, L2, ga_params = problem
+    targets, w_tips, theta0, c1, L1, L2, ga_params, branches = problem
     n = targets.shape[0]
     center = jnp.tile(theta0, n)
     lower, upper = center - jnp.pi, center + jnp.pi
@@ -157,11 +159,14 @@ def _whole_path(key, problem: Problem, options: PlannerOptions) -> PointTrace:
     def unflatten(x):
         return x.reshape(x.shape[:-1] + (n, 2))
 
+    def off_branch(x):
+        return jnp.sum(fit.branch_penalty(unflatten(x), branches, w_tips, L2), axis=-1)
+
     def f_ga(x):
-        return fit.path_fitness(unflatten(x), targets, theta0, w_tips, c1, L1, L2)
+        return fit.path_fitness(unflatten(x), targets, theta0, w_tips, c1, L1, L2) + off_branch(x)
 
     def f_ps(x):
-        return fit.path_error(unflatten(x), targets, w_tips, L1, L2)
+        return fit.path_error(unflatten(x), targets, w_tips, L1, L2) + off_branch(x)
 
     res = ga.run(key, f_ga, lower, upper, options.ga, ga_params)
     ga_x = unflatten(res.x)

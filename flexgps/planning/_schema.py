@@ -180,6 +180,7 @@ def schema() -> dict[str, dict[str, Key]]:
             "intermediate": scenario_key("intermediate", "intermediate"),
             "max_iterations": scenario_key("max_iterations", "avoidance_iterations"),
             "detour": scenario_key("detour", "detour"),
+            "body": scenario_key("body", "body"),
         },
         "ga": {**_keys_of(ga.GAOptions), **_keys_of(ga.GAParams)},
         "pattern_search": _keys_of(ps.PSOptions),

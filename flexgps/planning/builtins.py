@@ -5,7 +5,9 @@ its planner settings; ``fast-line``, ``fast-circle``, ``fast-obstacle`` move the
 the same paths fast enough that the link's bending matters, and plan under the coupled model;
 ``three-link-line``, ``three-link-obstacle-1``, ``three-link-obstacle-2``, ``four-link-line`` plan
 the paper's line and obstacle cases on redundant chains of links (issue 12), and
-``three-link-fast-line`` plans fast-line's motion on three links under the coupled model.
+``three-link-fast-line`` plans fast-line's motion on three links under the coupled model;
+``elbow-switch`` and ``no-clear-branch`` keep the arm's body clear by its elbow branch
+(issue 13): the first must take the other branch, the second has none clear and is refused.
 """
 
 from __future__ import annotations
@@ -76,7 +78,7 @@ def _builtins() -> dict[str, Scenario]:
 FAST_DYNAMICS = DynamicsOptions(settle=1.0)
 
 
-def _fast(name, path, theta0_deg, obstacle_list=(), description=""):
+def _fast(name, path, theta0_deg, obstacle_list=(), description="", **fields):
     return Scenario(
         name=name,
         path=path,
@@ -87,6 +89,7 @@ def _fast(name, path, theta0_deg, obstacle_list=(), description=""):
         planner=PAPER_PLANNER,
         dynamics=FAST_DYNAMICS,
         description=description,
+        **fields,
     )
 
 
@@ -125,6 +128,30 @@ def _fast_builtins() -> dict[str, Scenario]:
             (60.0, -90.0),
             [obstacles.Circle(center=(0.5, 0.4), radius=0.1)],
             description="paper-obstacle-1 in 3 s, rest to rest, planned under the coupled model.",
+        ),
+        # The body rule (issue 13, :mod:`flexgps.planning.branches`) on fast-line. A circle under
+        # the elbow-down branch that fast-line takes (its links cross it from t = 1.01 s, 60 mm
+        # deep, measured): the planner must take the elbow-up branch, clear everywhere.
+        "elbow-switch": _fast(
+            "elbow-switch",
+            PathSpec(kind="line", **line, points=41, duration=2.0, timing="smooth"),
+            (60.0, 90.0),
+            [obstacles.Circle(center=(0.42, -0.25), radius=0.06)],
+            description="fast-line with a circle under its elbow: the arm takes the other "
+            "elbow branch to keep its body clear.",
+            body="branch",
+        ),
+        # A circle 80 mm on the base's side of the path at (0.5, 0.5): the tip passes it, but
+        # both elbow branches' link 2 cross it there, so no plan keeps the body clear (the
+        # planner's one-line refusal is the point of this case).
+        "no-clear-branch": _fast(
+            "no-clear-branch",
+            PathSpec(kind="line", **line, points=41, duration=2.0, timing="smooth"),
+            (60.0, 90.0),
+            [obstacles.Circle(center=(0.4434, 0.4434), radius=0.05)],
+            description="fast-line with a circle beside the path that both elbow branches "
+            "hit: refused, naming the point and the obstacle.",
+            body="branch",
         ),
     }
 

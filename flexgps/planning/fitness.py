@@ -26,6 +26,8 @@ import jax.numpy as jnp
 from flexgps.physics.kinematics import _tip_xy, broadcast_leading
 
 __all__ = [
+    "BRANCH_PENALTY",
+    "branch_penalty",
     "joint_displacement",
     "nan_to_inf",
     "path_error",
@@ -175,3 +177,30 @@ def path_fitness(thetas, targets, theta0, w_tips, c1, L1, L2) -> jax.Array:
     d = thetas - prev
     dj = jnp.sum(d * d, axis=(-2, -1))
     return nan_to_inf(c1 * ee + (1 - c1) * dj)
+
+
+#: The objective's penalty of a configuration on a forbidden elbow branch
+#: (:mod:`flexgps.planning.branches`): above any feasible C1·Ee + C2·Dj (Ee ≤ 2.5 m for the
+#: paper's arm, Dj ≤ 2π² rad² in the ±π window).
+BRANCH_PENALTY = 100.0
+
+
+def branch_penalty(theta, branch, w_tip, L2) -> jax.Array:
+    """:data:`BRANCH_PENALTY` where ``theta`` is off its required elbow branch, else 0.
+
+    Branch 0 ("elbow down") has sin q2 ≥ 0 and branch 1 sin q2 ≤ 0, q2 = θ2 + atan2(w, L2) the
+    equivalent rigid link's elbow angle (as :func:`flexgps.physics.kinematics.inverse_kinematics`);
+    a configuration with sin q2 = 0 (the straight arm, where the branches meet) is on both.
+
+    Args:
+      theta: ``(..., 2)`` joint angles, rad; branch: int, 0, 1 or −1 (either), broadcastable
+        to ``theta[..., 0]``; w_tip: m, broadcastable; L2: m.
+
+    Returns:
+      ``(...)`` penalty, in the objective's units.
+    """
+    theta = _pair("theta", theta, "(θ1, θ2) in rad")
+    t2, w, b = broadcast_leading(theta[..., 1], w_tip, branch)  # explicit (no rank promotion)
+    s = jnp.sin(t2 + jnp.arctan2(w, L2))
+    off = ((b == 0) & (s < 0)) | ((b == 1) & (s > 0))
+    return jnp.where(off, BRANCH_PENALTY, 0.0).astype(theta.dtype)

@@ -15,6 +15,7 @@ import numpy as np
 
 from flexgps.optim import ga
 from flexgps.physics import deflection, kinematics
+from flexgps.planning import branches
 from flexgps.planning.scenarios import Scenario, build_path, sampling_model
 from flexgps.planning.toml import load_scenario
 
@@ -29,6 +30,7 @@ class Prepared(NamedTuple):
     avoidance: Any  # geometry AvoidanceResult | None
     warnings: tuple[str, ...]
     deflection: deflection.Deflection
+    branch: np.ndarray | None = None  # (n,) int, the elbow branch each point must take
 
 
 class Problem(NamedTuple):
@@ -44,6 +46,7 @@ class Problem(NamedTuple):
     L1: jax.Array  # () m
     L2: jax.Array  # () m
     ga_params: ga.GAParams  # numeric GA hyper-parameters
+    branch: jax.Array  # (n,) int32, the elbow branch each point must take (−1: either)
 
 
 def endpoint_messages(scenario: Scenario, avoidance) -> list[str]:
@@ -80,9 +83,14 @@ def prepare(scenario: Scenario | str) -> Prepared:
     )
     w_tips = np.asarray(deflection.tip_deflection(defl, jnp.asarray(path.t)), dtype=float)
     kinematics.solve_ik(path.xy, w_tips, arm.L1, arm.L2)  # raises on an unreachable point
-    return Prepared(
+    prep = Prepared(
         scenario, np.asarray(path.t), np.asarray(path.xy), w_tips, avoidance, tuple(messages), defl
     )
+    if scenario.body != "branch":
+        return prep._replace(branch=branches.required_branches(None, path.t.shape[0]))
+    clearance = branches.branch_clearance(prep)
+    branches.check(prep, clearance)  # raises where no branch keeps the body clear
+    return prep._replace(branch=branches.required_branches(clearance, path.t.shape[0]))
 
 
 def float_dtype():
@@ -109,4 +117,5 @@ def problem_arrays(prep: Prepared, c1=None) -> Problem:
         L1=as_f(s.arm.L1),
         L2=as_f(s.arm.L2),
         ga_params=jax.tree_util.tree_map(as_f, s.ga_params),
+        branch=jnp.asarray(prep.branch, jnp.int32),
     )

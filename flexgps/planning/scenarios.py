@@ -27,6 +27,9 @@ from flexgps.planning.options import DynamicsOptions, PlannerOptions
 #: (a rigid plan inverted through the motion-driven dynamics, :mod:`flexgps.planning.inversion`).
 PLANNING_MODELS = ("free", "rigid", "coupled")
 
+#: How the planner treats the arm's body and the obstacles (:mod:`flexgps.planning.branches`).
+BODY_RULES = ("report", "branch")
+
 
 def sampling_model(deflection: str) -> str:
     """The deflection model of the per-point GA + pattern search: the coupled planner's start
@@ -131,6 +134,10 @@ class Scenario:
         the fewest modes among them).
       intermediate: intermediate points between start and goal in the obstacle pipeline.
       avoidance_iterations: bound on the push-out re-checks.
+      body: 'report' (the paper's: only the tip is kept out of obstacles, the body's clearance
+        is reported) or 'branch' (the two-link planner also keeps the body clear at the
+        samples by choosing the elbow branch, :mod:`flexgps.planning.branches`; an error
+        names the point where no branch can).
       detour: after the push-out, walk the runs of samples whose straight chords still cut an
         obstacle round its inflated boundary, same times, every chord outside it
         (:func:`flexgps.geometry.obstacles.follow_boundaries`); off by default for now (the
@@ -160,6 +167,7 @@ class Scenario:
     description: str = ""
     link_radius: float | tuple[float, ...] = 0.0
     detour: bool = False
+    body: str = "report"
 
     def __post_init__(self):
         put = functools.partial(object.__setattr__, self)
@@ -204,6 +212,12 @@ class Scenario:
             checks.integer(self.avoidance_iterations, "Scenario.avoidance_iterations", minimum=1),
         )
         put("detour", checks.boolean(self.detour, "Scenario.detour"))
+        checks.choice(self.body, "Scenario.body", BODY_RULES)
+        if self.body == "branch" and chain:
+            raise ValueError(
+                f"Scenario.body = 'branch' chooses the two-link arm's elbow branch; this arm is "
+                f"a chain of {self.arm.n} links, whose body clearance is reported (use 'report')"
+            )
         if not isinstance(self.planner, PlannerOptions):
             raise TypeError(
                 f"Scenario.planner must be a PlannerOptions, got {type(self.planner).__name__}"

@@ -94,6 +94,7 @@ _SCENARIO_PREFIXES = {
     "Scenario.intermediate": "[avoidance] intermediate",
     "Scenario.avoidance_iterations": "[avoidance] max_iterations",
     "Scenario.detour": "[avoidance] detour",
+    "Scenario.body": "[avoidance] body",
     "Scenario.arm": "[arm]",
     **{f"Scenario.{k}": f"[arm] {k}" for k in _ARM_SCENARIO_FIELDS},
 }
