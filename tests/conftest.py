@@ -5,6 +5,7 @@ to 1e-9, which float32 (eps ~1.2e-7) cannot resolve. Tests that exercise float32
 cast their inputs.
 """
 
+import gc
 import os
 import tempfile
 
@@ -33,3 +34,32 @@ def _persistent_cache_stays_off():
     if jax.config.jax_compilation_cache_dir is not None:
         jax.config.update("jax_compilation_cache_dir", None)
         compilation_cache.reset_cache()
+
+
+#: Memory mappings of this process above which the compiled executables are dropped between
+#: test modules. Each XLA:CPU executable holds a few mappings of JIT code (measured: 3.2 per
+#: small function), and the kernel's vm.max_map_count is 65 530 by default: a full run of the
+#: suite in one process reached it at 83 % and died in XLA (a segfault in compile, an abort in
+#: executable.serialize), in the same test twice.
+MAX_MAPS = 20_000
+
+
+def _mappings() -> int:
+    try:
+        with open("/proc/self/maps", encoding="ascii", errors="replace") as fh:
+            return sum(1 for _ in fh)
+    except OSError:  # not Linux: nothing to count, nothing to drop
+        return 0
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _executables_do_not_pile_up():
+    """After a test module, drop the compiled executables when the process holds many
+    mappings (:data:`MAX_MAPS`); later modules recompile what they use."""
+    yield
+    if _mappings() > MAX_MAPS:
+        from flexgps.planning._compile import clear_compiled
+
+        clear_compiled()
+        jax.clear_caches()
+        gc.collect()

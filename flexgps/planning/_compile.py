@@ -45,6 +45,12 @@ def compile_cached(jitted, args: tuple, options: PlannerOptions, *, eager=None):
     return compiled, seconds
 
 
+def clear_compiled() -> None:
+    """Drop every cached executable of :func:`compile_cached` (with ``jax.clear_caches()``, the
+    memory of a long session that planned many shapes; the next plan of a shape recompiles)."""
+    _COMPILED.clear()
+
+
 def compiled_plan(key, problem, options: PlannerOptions):
     """The compiled single-plan core for these arguments, and its compile time (0.0 if cached)."""
     return compile_cached(_plan_jit, (key, problem), options, eager=plan_arrays)
