@@ -10,30 +10,23 @@ import os
 import tempfile
 
 os.environ.setdefault("MPLBACKEND", "Agg")
-# The CLI's persistent compilation cache goes to a directory of this test session, not the
-# user's ~/.cache (nor another session's entries).
-os.environ.setdefault("FLEXGPS_CACHE_DIR", tempfile.mkdtemp(prefix="flexgps-test-cache-"))
+# JAX's persistent compilation cache (below, and the CLI's) lives in this session's directory.
+os.environ["FLEXGPS_CACHE_DIR"] = tempfile.mkdtemp(prefix="flexgps-test-cache-")
 
 import jax  # noqa: E402
 import pytest  # noqa: E402
-from jax.experimental.compilation_cache import compilation_cache  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
+# JAX's persistent compilation cache, as the CLI sets it (flexgps.cli._main.configure_jax), on
+# for the whole session from the start: the same executable built again in a later test (a new
+# jit wrapper, the planner after _executables_do_not_pile_up dropped it) is read back, not
+# recompiled. The session's own directory: nothing read from or written to ~/.cache.
+jax.config.update("jax_compilation_cache_dir", os.environ["FLEXGPS_CACHE_DIR"])
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
 # Strict like equinox's tests: implicit rank promotion (a (n,) array silently broadcast against a
 # (n, 1) one) is an error, so every broadcast in flexgps is written out.
 jax.config.update("jax_numpy_rank_promotion", "raise")
-
-
-@pytest.fixture(autouse=True)
-def _persistent_cache_stays_off():
-    """A CLI call without ``--no-cache`` switches JAX's persistent compilation cache on for the
-    whole process; switch it off after the test, so that later tests compile as they would alone
-    and never serialise their executables for it (a native abort in ``executable.serialize()``
-    while writing the cache killed one full local run, in a test unrelated to the cache)."""
-    yield
-    if jax.config.jax_compilation_cache_dir is not None:
-        jax.config.update("jax_compilation_cache_dir", None)
-        compilation_cache.reset_cache()
 
 
 #: Memory mappings of this process above which the compiled executables are dropped between
