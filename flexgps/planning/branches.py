@@ -109,6 +109,7 @@ def check(prep, clearance: np.ndarray | None) -> None:
             f"{j} ({type(obstacles[j]).__name__})"
         )
     x, y = prep.targets[k]
+    nearest = int(np.argmin(clearance[k].min(axis=(0, 2))))  # the deepest over both branches
     raise ObstacleError(
         f"{prep.scenario.name}: no elbow branch keeps the arm clear at path point {k} "
         f"(t = {prep.t[k]:g} s, tip at ({x:.4g}, {y:.4g}) m): {'; '.join(parts)}"
@@ -116,6 +117,6 @@ def check(prep, clearance: np.ndarray | None) -> None:
         "move the path or the obstacle, or plan with [avoidance] body = \"report\"",
         index=k,
         xy=prep.targets[k].copy(),
-        obstacle_index=int(np.argmin(clearance[k].min(axis=(0, 2)))),
-        obstacle=obstacles[int(np.argmin(clearance[k].min(axis=(0, 2))))],
+        obstacle_index=nearest,
+        obstacle=obstacles[nearest],
     )
