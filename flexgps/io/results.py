@@ -30,12 +30,15 @@ def clearance_block(plan) -> dict[str, Any] | None:
 
     From the coupled judge's fine grid (:class:`flexgps.planning.records.BodyClearance`: exact
     segment/polyline distances, motion and settle), with the smallest body clearance at the
-    samples under the planner's own deflection model beside it; None without obstacles.
-    Signed distances in m (< 0 inside), times in s.
+    samples under the planner's own deflection model beside it; None without obstacles. One
+    row per obstacle: ``tip_m``, ``link1_m`` … ``link{n}_m`` (the two-link arm's ``link1_m``,
+    ``link2_m``; a chain's every link), ``body_m``, ``samples_body_m``. Signed distances in m
+    (< 0 inside), times in s. Two-link plans and chain plans alike.
     """
     from flexgps.planning.coupled import describe_obstacle
 
-    s, fine, sampled = plan.scenario, plan.dynamics.clearance, plan.clearance.body
+    s, sampled = plan.scenario, plan.clearance.body
+    fine = None if plan.dynamics is None else plan.dynamics.clearance
     if not s.obstacles or fine is None:
         return None
     rows = []
@@ -46,8 +49,7 @@ def clearance_block(plan) -> dict[str, Any] | None:
                 "shape": describe_obstacle(obstacle),
                 "margin_m": obstacle.margin,
                 "tip_m": fine.tip_m[m],
-                "link1_m": fine.link1_m[m],
-                "link2_m": fine.link2_m[m],
+                **{f"link{j + 1}_m": link[m] for j, link in enumerate(fine.links_m)},
                 "body_m": fine.body_m[m],
                 "samples_body_m": None if sampled is None else float(np.min(sampled[:, m, :])),
             }
@@ -67,6 +69,14 @@ def clearance_block(plan) -> dict[str, Any] | None:
     }
 
 
+def _dynamics(plan) -> Any:
+    """The ``dynamics`` block: the judge's record without its clearance (its own block)."""
+    dynamics = to_jsonable(plan.dynamics)
+    if isinstance(dynamics, dict):
+        dynamics.pop("clearance", None)
+    return dynamics
+
+
 def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
     """Everything a reader needs to judge a plan: scenario, options, seed, summary, diagnostics,
     the coupled model's judgement (``dynamics``: ``flexgps.planning.records.DynamicsCheck``)
@@ -80,12 +90,10 @@ def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
 
     if isinstance(plan, ChainPlan):
         return chain_document(plan, summary)
-    dynamics = to_jsonable(plan.dynamics)
-    dynamics.pop("clearance", None)  # its own block, below
     return to_jsonable(
         {
             **_header(plan, summary),
-            "dynamics": dynamics,
+            "dynamics": _dynamics(plan),
             "clearance": clearance_block(plan),
             "inversion": plan.inversion,
             "oracle": {
@@ -131,23 +139,17 @@ def chain_document(plan, summary: dict[str, Any]) -> dict[str, Any]:
     (:class:`~flexgps.planning.chain_plan.ChainPlan`).
 
     As :func:`result_document`, with the minimum-displacement oracle (``oracle``: its ΣDj, the
-    plan's ratio to it, per point the local least Dj, the plan's gap in Dj and in θ) and the
-    links' clearance at the samples; ``dynamics`` is the coupled judge's record
-    (:mod:`flexgps.planning.chain_judge`).
+    plan's ratio to it, per point the local least Dj, the plan's gap in Dj and in θ);
+    ``dynamics`` is the coupled judge's record (:mod:`flexgps.planning.chain_judge`) and
+    ``clearance`` its fine-grid block (:func:`clearance_block`, a ``link{j}_m`` per link).
     """
-    s, o, c = plan.scenario, plan.oracle, plan.clearance
+    s, o = plan.scenario, plan.oracle
     return to_jsonable(
         {
             **_header(plan, summary),
-            "dynamics": to_jsonable(plan.dynamics),
+            "dynamics": _dynamics(plan),
             "inversion": plan.inversion,
-            "clearance": None if c.body is None else {
-                "model": s.deflection,
-                "at": "samples",
-                "link_radius_m": s.link_radius,
-                "links_m": c.body.min(axis=0),  # (M, n): per obstacle and link
-                "collision_instants": c.collisions,
-            },
+            "clearance": clearance_block(plan),
             "oracle": {
                 "total_joint_displacement": o.total_dj,
                 "ratio": summary["oracle_ratio"],

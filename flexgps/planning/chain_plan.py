@@ -266,14 +266,15 @@ def assemble_chain(prep: ChainPrepared, seed: int, trace, compile_s: float,
         first = clear.collisions[0]
         messages.append(
             f"the arm's links enter an obstacle at {clear.collisions.size} interior sample(s), "
-            f"first t = {prep.t[first]:g} s (depth {-clear.arm[first]:.3g} m); the planner keeps "
-            "only the tip out of obstacles"
+            f"first t = {prep.t[first]:g} s (depth {-clear.arm[first]:.3g} m); "
+            + ("the self-motion found no clear configuration there" if s.body == "self-motion"
+               else "the planner keeps only the tip out of obstacles")
         )
     if stage is not None:
         messages += inversion.diagnose(stage)
     dynamics, lines, simulation = judge_chain(
         s, prep.t, theta, prep.targets, None if stage is not None else prep.deflection,
-        float(np.max(error)), simulated=simulated,
+        float(np.max(error)), simulated=simulated, deflection=prep.deflection,
     )
     messages += lines
     return ChainPlan(

@@ -31,7 +31,7 @@ from flexgps.physics import Simulation, deflection, dynamics, kinematics
 from flexgps.physics import simulate as simulate_samples
 from flexgps.physics.beam import shapes_np
 from flexgps.planning import evaluate
-from flexgps.planning.records import PARTS, BodyClearance, Contact, DynamicsCheck
+from flexgps.planning.records import PARTS, BodyClearance, Contact, DynamicsCheck, part_names
 from flexgps.planning.scenarios import Scenario, build_path, link_radii
 
 #: Far above: the coupled error warns when it exceeds both the scenario's ``error_tolerance``
@@ -171,12 +171,15 @@ def arm_clearance(scenario: Scenario, sim: Simulation) -> np.ndarray | None:
     return None if body is None else body[0][:, :, 1:].min(axis=(1, 2))
 
 
-def contacts(t, sd, points, tol: float = evaluate.ARM_TOL) -> tuple[Contact, ...]:
+def contacts(t, sd, points, tol: float = evaluate.ARM_TOL, *,
+             parts: tuple[str, ...] = PARTS) -> tuple[Contact, ...]:
     """The intervals of ``t`` (T,) s in which a part is deeper than ``tol`` (m) in an obstacle.
 
     Args:
       t: (T,) grid instants, s; sd: (T, M, P) signed distances, m, parts in the order of
-        :data:`~.records.PARTS`; points: (T, M, P, 2) the parts' deepest points, m.
+        ``parts``; points: (T, M, P, 2) the parts' deepest points, m.
+      parts: the P part names (default the two-link arm's :data:`~.records.PARTS`; a chain's
+        :func:`~.records.part_names`).
 
     Returns:
       One :class:`~.records.Contact` per maximal run of consecutive inside instants, by start
@@ -184,6 +187,8 @@ def contacts(t, sd, points, tol: float = evaluate.ARM_TOL) -> tuple[Contact, ...
     """
     out = []
     inside = np.asarray(sd) < -tol  # NaN (a diverged simulation) counts as outside
+    if inside.shape[2] != len(parts):
+        raise ValueError(f"contacts: sd has {inside.shape[2]} parts, {len(parts)} names given")
     for m in range(inside.shape[1]):
         for p in range(inside.shape[2]):
             edges = np.diff(np.concatenate([[0], inside[:, m, p].astype(np.int8), [0]]))
@@ -193,7 +198,7 @@ def contacts(t, sd, points, tol: float = evaluate.ARM_TOL) -> tuple[Contact, ...
                 out.append(
                     Contact(
                         obstacle=m,
-                        part=PARTS[p],
+                        part=parts[p],
                         start_s=float(t[a]),
                         end_s=float(t[b]),
                         depth_m=float(-sd[k, m, p]),
@@ -201,22 +206,30 @@ def contacts(t, sd, points, tol: float = evaluate.ARM_TOL) -> tuple[Contact, ...
                         deepest_xy_m=(float(points[k, m, p, 0]), float(points[k, m, p, 1])),
                     )
                 )
-    return tuple(sorted(out, key=lambda c: (c.start_s, c.obstacle, PARTS.index(c.part))))
+    return tuple(sorted(out, key=lambda c: (c.start_s, c.obstacle, parts.index(c.part))))
 
 
-def _clearance_record(scenario: Scenario, t, sim: Simulation, body) -> BodyClearance:
+def clearance_record(grid_t, motion_end: float, body, link_radius) -> BodyClearance:
+    """The :class:`~.records.BodyClearance` of a fine grid's distances, any number of links.
+
+    Args:
+      grid_t: (T,) grid instants, s; motion_end: the end of the motion t_{n−1}, s.
+      body: ``(sd (T, M, 1 + n), points (T, M, 1 + n, 2))`` in m, parts tip then links 1 … n
+        (:func:`body_clearance`, :func:`flexgps.planning.chain_judge.chain_body_clearance`).
+      link_radius: (n,) the links' half-thickness, m.
+    """
     sd, points = body
-    lows = np.min(sd, axis=0)  # (M, 3)
+    lows = np.min(sd, axis=0)  # (M, 1 + n)
+    n = lows.shape[1] - 1
     return BodyClearance(
         tip_m=tuple(float(v) for v in lows[:, 0]),
-        link1_m=tuple(float(v) for v in lows[:, 1]),
-        link2_m=tuple(float(v) for v in lows[:, 2]),
+        links_m=tuple(tuple(float(v) for v in lows[:, 1 + j]) for j in range(n)),
         body_m=tuple(float(v) for v in np.min(lows[:, 1:], axis=1)),
-        link_radius_m=link_radii(scenario),
+        link_radius_m=tuple(float(r) for r in link_radius),
         stations=evaluate.STATIONS,
-        span_s=(float(sim.t[0]), float(sim.t[-1])),
-        motion_end_s=float(t[-1]),
-        contacts=contacts(sim.t, sd, points),
+        span_s=(float(grid_t[0]), float(grid_t[-1])),
+        motion_end_s=float(motion_end),
+        contacts=contacts(grid_t, sd, points, parts=part_names(n)),
     )
 
 
@@ -256,7 +269,7 @@ def _judge(scenario: Scenario, t, sim: Simulation, note: str, sampled_max_error:
     if body is not None:
         tip_clear = body[0][:, :, 0].min(axis=1)
         arm_clear = body[0][:, :, 1:].min(axis=(1, 2))
-        body_record = _clearance_record(scenario, t, sim, body)
+        body_record = clearance_record(sim.t, t[-1], body, link_radii(scenario))
     worst = int(np.nanargmax(np.where(np.isfinite(err), err, np.inf)))
     record = DynamicsCheck(
         max_error_m=float(np.max(err)),
@@ -347,6 +360,7 @@ __all__ = [
     "arm_clearance",
     "body_clearance",
     "check",
+    "clearance_record",
     "contact_line",
     "contacts",
     "fine_desired",

@@ -90,8 +90,13 @@ class Clearance:
     body: np.ndarray | None = None
 
 
-#: The parts of the arm a contact names, in the order of :attr:`BodyClearance.parts`.
-PARTS = ("tip", "link 1", "link 2")
+def part_names(links: int) -> tuple[str, ...]:
+    """The parts a contact names for an arm of ``links`` links: 'tip', 'link 1', …, 'link n'."""
+    return ("tip", *(f"link {j + 1}" for j in range(links)))
+
+
+#: The parts of the two-link arm, in the order of :attr:`BodyClearance.parts`.
+PARTS = part_names(2)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,7 +105,7 @@ class Contact:
 
     Attributes:
       obstacle: index into ``scenario.obstacles``.
-      part: 'tip', 'link 1' or 'link 2' (:data:`PARTS`).
+      part: 'tip' or 'link j' (j = 1 … n, :func:`part_names`; the two-link arm's :data:`PARTS`).
       start_s, end_s: the first and last grid instants inside (deeper than 1 µm), s.
       depth_m: the deepest penetration in the interval, m (> 0; link radius included).
       deepest_t_s: when it is deepest, s; deepest_xy_m: (x, y) of that deepest point of the
@@ -120,32 +125,47 @@ class Contact:
 class BodyClearance:
     """The tip and the whole body per obstacle on the coupled judge's fine grid (DESIGN §11).
 
-    Exact geometry (:mod:`flexgps.geometry._body`): link 1 is the segment base → elbow, link 2
-    the polyline through ``stations`` points of its deflected curve w(x, t) = φ(x)·η(t), each
-    thickened by its ``link_radius``; obstacles as they are (a triangle as its polygon),
-    inflated by their margins. Over the whole grid, the motion and the settle (joints held, the
-    link still vibrating): the arm is there in both. Per-obstacle tuples are in the scenario's
-    obstacle order; signed distances in m, < 0 inside.
+    Exact geometry (:mod:`flexgps.geometry._body`): a rigid link is the segment from its joint
+    to its end, a flexible link the polyline through ``stations`` points of its deflected curve
+    w(x, t) = φ(x)·η(t), each thickened by its ``link_radius``; obstacles as they are (a
+    triangle as its polygon), inflated by their margins. Over the whole grid, the motion and
+    the settle (joints held, the links still vibrating): the arm is there in both. Per-obstacle
+    tuples are in the scenario's obstacle order; signed distances in m, < 0 inside. The
+    two-link arm has n = 2 links (link 1 rigid, link 2 flexible), a chain n >= 2.
 
     Attributes:
-      tip_m: smallest signed distance of the tip point (no radius) per obstacle.
-      link1_m, link2_m: smallest signed distance of link 1 / link 2 per obstacle.
-      body_m: min(link1_m, link2_m) per obstacle.
-      link_radius_m: (link 1, link 2) half-thickness used, m.
-      stations: vertices of link 2's polyline.
+      tip_m: smallest signed distance of the tip point (no radius) per obstacle (M,).
+      links_m: per link j = 1 … n, its smallest signed distance per obstacle: n tuples of M.
+      body_m: the minimum over the links per obstacle (M,).
+      link_radius_m: (n,) each link's half-thickness used, m.
+      stations: vertices of a flexible link's polyline.
       span_s: (first, last) grid instant, s; motion_end_s: the end of the motion t_{n−1}, s.
       contacts: every interval of contact (:class:`Contact`), by start time; () when clear.
     """
 
     tip_m: tuple[float, ...]
-    link1_m: tuple[float, ...]
-    link2_m: tuple[float, ...]
+    links_m: tuple[tuple[float, ...], ...]
     body_m: tuple[float, ...]
-    link_radius_m: tuple[float, float]
+    link_radius_m: tuple[float, ...]
     stations: int
     span_s: tuple[float, float]
     motion_end_s: float
     contacts: tuple[Contact, ...]
+
+    @property
+    def link1_m(self) -> tuple[float, ...]:
+        """Link 1's smallest signed distance per obstacle (M,), m (``links_m[0]``)."""
+        return self.links_m[0]
+
+    @property
+    def link2_m(self) -> tuple[float, ...]:
+        """Link 2's smallest signed distance per obstacle (M,), m (``links_m[1]``)."""
+        return self.links_m[1]
+
+    @property
+    def parts(self) -> tuple[str, ...]:
+        """The parts in the judge's order: 'tip', 'link 1', …, 'link n' (:func:`part_names`)."""
+        return part_names(len(self.links_m))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -167,8 +187,9 @@ class DynamicsCheck:
       max_link_rate_rad_s: peak |θ̇1 + θ̇2|, rad/s; omega1_rad_s: ω1 of link 2, rad/s.
       damping: the modal ζ used, one per mode; dt_s: the grid step, s; settle_s: the settle
         time, s; jumps: whether the velocity jumps at the start and the stop were applied.
-      min_tip_clearance_m, min_arm_clearance_m: the tip's and the whole arm's (link 2 as it
-        really bends) smallest clearance on the grid over the motion, m; None without obstacles.
+      min_tip_clearance_m, min_arm_clearance_m: the tip's and the whole arm's (every link, the
+        flexible ones as they really bend) smallest clearance on the grid over the motion, m;
+        None without obstacles.
       clearance: per obstacle and part, motion and settle, with the contacts
         (:class:`BodyClearance`); None without obstacles.
     """
