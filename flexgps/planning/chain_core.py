@@ -43,6 +43,7 @@ import jax.numpy as jnp
 from flexgps.optim import ga
 from flexgps.optim import pattern_search as ps
 from flexgps.physics import chain_kinematics as ck
+from flexgps.planning import chain_body
 from flexgps.planning._core import PointTrace, _window, point_trace
 from flexgps.planning.fitness import nan_to_inf
 from flexgps.planning.options import REFINEMENTS, PlannerOptions
@@ -88,6 +89,8 @@ class ChainProblem(NamedTuple):
     lengths: jax.Array  # (n,) m
     anchor: jax.Array  # () m/rad², μ of the anchored refinement
     ga_params: ga.GAParams
+    #: the body constraint (``body = "self-motion"``), or None: only the tip avoids obstacles
+    body: chain_body.ChainBody | None = None
 
 
 def tracking_error(theta, target, end_w, end_slope, lengths) -> jax.Array:
@@ -116,7 +119,8 @@ def _ps_window(x, options: PlannerOptions):
     return -half, half
 
 
-def _refine(objective, fitness, ee, res, options: PlannerOptions, refinement: str, e_tol):
+def _refine(objective, fitness, ee, res, options: PlannerOptions, refinement: str, e_tol,
+            prev=None, reference=None):
     """Pattern searches from the GA's best and its next ``ps_starts − 1`` elites (vmapped).
 
     ``objective(x0, plain)`` gives each start its batched objective (the anchor is the start
@@ -124,11 +128,19 @@ def _refine(objective, fitness, ee, res, options: PlannerOptions, refinement: st
     'displacement') add one plain Ee search from the GA's best, a fallback: the results that
     track (Ee ≤ ``e_tol``) compete on the GA's fitness F (what the user weighted), the GA's
     best first on ties; if none does, the lowest Ee wins. ``evaluations`` counts every start's.
+    ``prev`` (the previous point's angles, given under the body constraint) is one more start:
+    clear at the previous target, it is where a body sliding along an obstacle continues from.
+    ``reference`` (the look-ahead's configuration, :mod:`.chain_lookahead`) is one more start,
+    and the results that track then compete on their distance to it instead of on F.
     """
     k = options.ps_starts
     order = jnp.argsort(res.scores)
     starts = jnp.concatenate([res.x[None], res.population[order[: k - 1]]], axis=0)
-    plain = jnp.zeros((k,), bool)
+    if prev is not None:
+        starts = jnp.concatenate([starts, prev[None]], axis=0)
+    if reference is not None:
+        starts = jnp.concatenate([starts, reference[None]], axis=0)
+    plain = jnp.zeros((starts.shape[0],), bool)
     if refinement in ("anchored", "displacement"):
         starts = jnp.concatenate([starts, res.x[None]], axis=0)
         plain = jnp.concatenate([plain, jnp.ones((1,), bool)])
@@ -140,47 +152,70 @@ def _refine(objective, fitness, ee, res, options: PlannerOptions, refinement: st
     runs = jax.vmap(one)(starts, plain)
     errors = ee(runs.x)
     tracked = errors <= e_tol
-    score = jnp.where(jnp.any(tracked), jnp.where(tracked, fitness(runs.x), jnp.inf), errors)
+    rank = (fitness(runs.x) if reference is None
+            else jnp.sum((runs.x - reference[None]) ** 2, axis=-1))
+    score = jnp.where(jnp.any(tracked), jnp.where(tracked, rank, jnp.inf), errors)
     best = jnp.argmin(score)
     chosen = jax.tree_util.tree_map(lambda a: a[best], runs)
     return chosen._replace(evaluations=jnp.sum(runs.evaluations).astype(chosen.evaluations.dtype))
 
 
 def _sequential(key, problem: ChainProblem, options: PlannerOptions, refinement: str):
-    targets, end_w, end_slope, theta0, c1, lengths, anchor, ga_params = problem
+    targets, end_w, end_slope = problem.targets, problem.end_w, problem.end_slope
+    c1, lengths, anchor, ga_params = problem.c1, problem.lengths, problem.anchor, problem.ga_params
+    scene = problem.body
     keys = jax.random.split(key, targets.shape[0])
     # "Tracks" for the fallback: the plan's warning threshold (evaluate.error_threshold).
     e_tol = jnp.maximum(TRACKED_M, 100.0 * options.pattern_search.mesh_tolerance * jnp.sum(lengths))
+    stations_w = jnp.zeros(targets.shape[:1]) if scene is None else scene.w
+    lookahead = scene is not None and scene.reference is not None
+    references = scene.reference if lookahead else jnp.zeros(targets.shape[:1])
 
     def body(prev, inputs):
-        k_key, target, w, s = inputs
+        k_key, target, w, s, ws, ref = inputs
         lower, upper = _window(prev, options)
 
-        def f_ga(x):
+        def pen(x):  # the body constraint's ranking (chain_body): 0 without it or where clear
+            return 0.0 if scene is None else chain_body.penalty(x, lengths, scene, ws, s)
+
+        def smooth(x):  # ... and its smooth form, for the pattern search's polls
+            return 0.0 if scene is None else chain_body.smooth_penalty(x, lengths, scene, ws, s)
+
+        def f_plain(x):
             return point_fitness(x, target, prev, w, s, c1, lengths)
 
-        def ee(x):
+        def f_ga(x):
+            return f_plain(x) + pen(x)
+
+        def ee_plain(x):
             return tracking_error(x, target, w, s, lengths)
+
+        def ee(x):  # the error as the refinement ranks it: behind every clear point if not
+            return ee_plain(x) + pen(x)
 
         def objective(x0, plain):
             if refinement == "paper":
-                return ee
+                return lambda x: ee_plain(x) + smooth(x)
             if refinement == "fitness":
-                return f_ga
+                return lambda x: f_plain(x) + smooth(x)
             if refinement == "displacement":
                 mu = jnp.where(plain, 0.0, anchor)
-                return lambda x: ee(x) + mu * joint_displacement(x, prev)
-            mu = anchor * jnp.minimum(1.0, ANCHOR_ERROR / jnp.maximum(ee(x0), ANCHOR_ERROR))
+                return lambda x: ee_plain(x) + smooth(x) + mu * joint_displacement(x, prev)
+            mu = anchor * jnp.minimum(1.0, ANCHOR_ERROR / jnp.maximum(ee_plain(x0), ANCHOR_ERROR))
             mu = jnp.where(plain, 0.0, mu)
-            return lambda x: ee(x) + mu * joint_displacement(x, x0)
+            at = ref if lookahead else x0  # the look-ahead anchors every start
+            return lambda x: ee_plain(x) + smooth(x) + mu * joint_displacement(x, at)
 
         res = ga.run(k_key, f_ga, lower, upper, options.ga, ga_params)
-        ga_err = ee(res.x)
+        ga_err = ee_plain(res.x)
         ga_dj = joint_displacement(res.x, prev)
         if options.hybrid:
-            pres = _refine(objective, f_ga, ee, res, options, refinement, e_tol)
-            err = ee(pres.x)
-            improved = err < ga_err
+            pres = _refine(objective, f_ga, ee, res, options, refinement, e_tol,
+                           None if scene is None else prev, ref if lookahead else None)
+            err = ee_plain(pres.x)
+            improved = ee(pres.x) < ee(res.x)
+            if lookahead:  # a result that tracks near the look-ahead beats the GA's
+                improved = improved | (ee(pres.x) <= e_tol)
             trace = point_trace(res, ga_err, ga_dj, pres, jnp.where(improved, err, ga_err),
                                 improved)
         else:
@@ -188,7 +223,8 @@ def _sequential(key, problem: ChainProblem, options: PlannerOptions, refinement:
         theta = trace.theta
         return theta, trace
 
-    _, trace = jax.lax.scan(body, theta0, (keys, targets, end_w, end_slope))
+    _, trace = jax.lax.scan(body, problem.theta0,
+                            (keys, targets, end_w, end_slope, stations_w, references))
     return trace
 
 

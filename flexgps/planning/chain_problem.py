@@ -18,6 +18,7 @@ import numpy as np
 
 from flexgps.physics import chain_deflection, chain_ik
 from flexgps.physics.chain import Chain
+from flexgps.planning import chain_body
 from flexgps.planning._compile import compile_cached
 from flexgps.planning.chain_core import ANCHOR_WEIGHT, ChainProblem, chain_plan_arrays
 from flexgps.planning.problem import endpoint_messages, float_dtype
@@ -93,6 +94,8 @@ def chain_problem_arrays(prep: ChainPrepared, c1=None) -> ChainProblem:
         lengths=as_f(s.arm.lengths),
         anchor=as_f(ANCHOR_WEIGHT),
         ga_params=jax.tree_util.tree_map(as_f, s.ga_params),
+        body=(chain_body.body_arrays(prep, float_dtype())
+              if s.body == "self-motion" and s.obstacles else None),
     )
 
 

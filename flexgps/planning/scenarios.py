@@ -27,8 +27,10 @@ from flexgps.planning.options import DynamicsOptions, PlannerOptions
 #: (a rigid plan inverted through the motion-driven dynamics, :mod:`flexgps.planning.inversion`).
 PLANNING_MODELS = ("free", "rigid", "coupled")
 
-#: How the planner treats the arm's body and the obstacles (:mod:`flexgps.planning.branches`).
-BODY_RULES = ("report", "branch")
+#: How the planner treats the arm's body and the obstacles: the paper's (report it), the two-link
+#: arm's elbow branch (:mod:`flexgps.planning.branches`), a chain's self-motion
+#: (:mod:`flexgps.planning.chain_body`).
+BODY_RULES = ("report", "branch", "self-motion")
 
 
 def sampling_model(deflection: str) -> str:
@@ -123,7 +125,7 @@ class Scenario:
       link_radius: half-thickness of the links for the whole-arm clearance, m (>= 0): one
         number for every link or one per link ([link 1, link 2]; a chain: n values, base
         first); it adds to every obstacle's margin for the body (not for the tip or its path).
-        Reported only: the planner does not use it.
+        The planner uses it under ``body`` 'branch' and 'self-motion'; otherwise it is reported.
       deflection: 'free' (the paper's free vibration from w0, default), 'rigid' (w ≡ 0) or
         'coupled' (the rigid plan, then inverted through the motion-driven model so the tip
         stays on the path when the link really bends; :mod:`flexgps.planning.inversion`; any
@@ -137,7 +139,9 @@ class Scenario:
       body: 'report' (the paper's: only the tip is kept out of obstacles, the body's clearance
         is reported) or 'branch' (the two-link planner also keeps the body clear at the
         samples by choosing the elbow branch, :mod:`flexgps.planning.branches`; an error
-        names the point where no branch can).
+        names the point where no branch can) or 'self-motion' (a chain of links keeps every
+        link clear at the samples by its self-motion: a feasibility penalty in the GA and the
+        pattern search, :mod:`flexgps.planning.chain_body`).
       detour: after the push-out, walk the runs of samples whose straight chords still cut an
         obstacle round its inflated boundary, same times, every chord outside it
         (:func:`flexgps.geometry.obstacles.follow_boundaries`); off by default for now (the
@@ -216,7 +220,18 @@ class Scenario:
         if self.body == "branch" and chain:
             raise ValueError(
                 f"Scenario.body = 'branch' chooses the two-link arm's elbow branch; this arm is "
-                f"a chain of {self.arm.n} links, whose body clearance is reported (use 'report')"
+                f"a chain of {self.arm.n} links: use 'self-motion' (or 'report')"
+            )
+        if self.body == "self-motion" and not chain:
+            raise ValueError(
+                "Scenario.body = 'self-motion' bends a chain of links round obstacles; the "
+                "two-link arm has no self-motion: use 'branch' (or 'report')"
+            )
+        if self.body == "self-motion" and self.deflection == "coupled":
+            raise ValueError(
+                "Scenario.body = 'self-motion' with deflection = 'coupled' is not available: "
+                "the coupled inversion moves the self-motion without the obstacles (measured, "
+                "46 mm into a circle); plan with deflection 'rigid' or 'free', or body 'report'"
             )
         if not isinstance(self.planner, PlannerOptions):
             raise TypeError(
