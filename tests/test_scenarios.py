@@ -68,7 +68,7 @@ def test_builtins_are_the_papers_cases_and_the_fast_ones():
     assert set(BUILTIN) == {
         *PAPER, "fast-line", "fast-circle", "fast-obstacle",
         "three-link-line", "three-link-obstacle-1", "three-link-obstacle-2", "four-link-line",
-        "three-link-fast-line", "elbow-switch", "no-clear-branch",
+        "three-link-fast-line", "three-link-bend", "elbow-switch", "no-clear-branch",
     }
     line = load_scenario("paper-line")
     assert (line.path.start, line.path.end) == ((0.8, 0.8), (0.3, 0.3))

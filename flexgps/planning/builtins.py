@@ -5,7 +5,8 @@ its planner settings; ``fast-line``, ``fast-circle``, ``fast-obstacle`` move the
 the same paths fast enough that the link's bending matters, and plan under the coupled model;
 ``three-link-line``, ``three-link-obstacle-1``, ``three-link-obstacle-2``, ``four-link-line`` plan
 the paper's line and obstacle cases on redundant chains of links (issue 12), and
-``three-link-fast-line`` plans fast-line's motion on three links under the coupled model;
+``three-link-fast-line`` plans fast-line's motion on three links under the coupled model, and
+``three-link-bend`` bends three links round a circle by their self-motion (issue 13);
 ``elbow-switch`` and ``no-clear-branch`` keep the arm's body clear by its elbow branch
 (issue 13): the first must take the other branch, the second has none clear and is refused.
 """
@@ -213,6 +214,17 @@ def _redundant_builtins() -> dict[str, Scenario]:
         "four-link-line": _redundant(
             "four-link-line", FOUR_LINK, line, "four-link-line",
             description="paper-line on four links (0.25 + 0.25 m rigid, 0.375 + 0.375 m flexible).",
+        ),
+        # A circle under the middle links of three-link-line's straight-arm plan (which crosses
+        # it ~47 mm deep at 13 samples, measured): the self-motion rule's look-ahead bends the
+        # arm round it. 20 s, rest to rest, so the rigid plan's coupled error stays < 1 mm.
+        "three-link-bend": _redundant(
+            "three-link-bend", THREE_LINK,
+            dataclasses.replace(line, duration=20.0, timing="smooth"), "three-link-line",
+            [obstacles.Circle(center=(0.26, -0.4), radius=0.05)], deflection="rigid",
+            body="self-motion",
+            description="three-link-line (20 s, rest to rest) with a circle under its middle "
+            "links: the arm bends round it by its self-motion.",
         ),
         # fast-line's motion (2 s, smooth, 1 s settle, C1 = 0.9) on three links, planned under
         # the coupled model: measured, seed 0, the rigid plan's coupled tip error 62 mm.
