@@ -93,3 +93,20 @@ def test_three_link_bend_goes_round_the_circle_its_straight_plan_crosses(bend_pl
 def test_self_motion_with_the_coupled_planner_is_refused_in_one_line():
     with pytest.raises(ValueError, match="the coupled inversion moves the self-motion"):
         flexgps.load_scenario("three-link-bend").replace(deflection="coupled")
+
+
+def test_the_configuration_figure_draws_a_chain_and_marks_its_contacts(bend_plans):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    for body, marked in (("report", True), ("self-motion", False)):
+        ax = flexgps.plotting.plot_configuration(bend_plans[body], instants=4)
+        assert len([a for a in ax.lines if a.get_gid() == "arm"]) == 4  # the chain's drawing
+        contact = [a for a in ax.lines if a.get_gid() == "contact"]
+        assert bool(contact) == marked
+        if marked:  # at the deepest contact's point
+            deepest = max(bend_plans[body].dynamics.clearance.contacts, key=lambda c: c.depth_m)
+            assert any(np.allclose(xy, deepest.deepest_xy_m) for xy in contact[0].get_xydata())
+        plt.close(ax.figure)

@@ -98,9 +98,19 @@ def plot_configuration(
       line of markers, if the arm enters an obstacle); patches
       ``"obstacle"`` (one per obstacle), ``"approximation"`` and ``"margin"``.
 
+    A plan on a chain of links is drawn by
+    :func:`flexgps.plotting.plot_chain_configuration` (the same arguments).
+
     Raises:
       ValueError/TypeError: bad ``instants``, ``exaggeration``, ``samples``, ``cmap`` or plan.
     """
+    from flexgps.physics.chain import Chain
+
+    if isinstance(getattr(getattr(plan, "scenario", None), "arm", None), Chain):
+        from flexgps.plotting._chain import plot_chain_configuration
+
+        return plot_chain_configuration(plan, ax, instants, exaggeration=exaggeration,
+                                        samples=samples, cmap=cmap)
     t = _array(plan, "t", 1)
     theta = _array(plan, "theta", 2)
     desired = _array(plan, "desired", 2)

@@ -70,7 +70,8 @@ def plot_chain_configuration(
     deflected curves (``samples`` stations each, w × ``exaggeration``), joints as dots; coloured
     by time (``cmap``, dark → light). Also drawn: the desired path (dashed), the achieved tip,
     start and goal, the obstacles, and the minimum-displacement oracle's arm at the last instant
-    (grey, dotted) for comparison.
+    (grey, dotted) for comparison, and every contact the coupled judge found on its fine grid
+    as a red cross at the deepest point of the part that entered the obstacle (none when clear).
 
     Args:
       plan: a :class:`flexgps.planning.chain_plan.ChainPlan` (t (N,), theta (N, n) rad, desired
@@ -83,7 +84,8 @@ def plot_chain_configuration(
 
     Returns:
       The axes; lines with gid ``"arm"`` (one per instant), ``"joints"``, ``"desired"``,
-      ``"tip"``, ``"start"``, ``"goal"``, ``"oracle"``.
+      ``"tip"``, ``"start"``, ``"goal"``, ``"oracle"`` (and ``"contact"`` if the arm enters an
+      obstacle).
     """
     t = _array(plan, "t", 1)
     desired, tip = _array(plan, "desired", 2), _array(plan, "tip", 2)
@@ -120,6 +122,10 @@ def plot_chain_configuration(
     ax.plot(*desired[0], "g^", ms=8, gid="start", label="start")
     ax.plot(*desired[-1], "rv", ms=8, gid="goal", label="goal")
     ax.plot(0.0, 0.0, "ks", ms=7, gid="base")
+    from flexgps.plotting._arm import _draw_contacts
+
+    dynamics = getattr(plan, "dynamics", None)
+    _draw_contacts(ax, getattr(getattr(dynamics, "clearance", None), "contacts", ()))
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
