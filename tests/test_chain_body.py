@@ -170,3 +170,21 @@ def test_the_rule_names_the_arm_it_is_for(tmp_path):
     path.write_text(text + '\n[avoidance]\nbody = "bend"\n', encoding="utf-8")
     with pytest.raises(ScenarioError, match=r"\[avoidance\] body must be one of"):
         flexgps.load_scenario(path)
+
+
+def test_traced_obstacles_give_the_constant_obstacles_distances():
+    """geometry._traced (obstacles as jit inputs) against geometry.body_clearances (constants)."""
+    from flexgps.geometry import body_clearances
+    from flexgps.geometry._traced import traced_body_clearances
+
+    scene = (CIRCLE, TRIANGLE, obs.Polygon(((0.3, 0.3), (0.4, 0.2), (0.45, 0.4), (0.32, 0.42)),
+                                            margin=0.005))
+    rng = np.random.default_rng(11)
+    parts = (rng.uniform(-0.2, 0.9, (200, 2, 2)), rng.uniform(-0.2, 0.9, (200, 6, 2)))
+    ref = body_clearances(scene, parts, radius=(0.0, 0.02))
+    with jax.enable_x64(True):
+        got = jax.jit(traced_body_clearances)(obstacle_arrays(scene, jnp.float64),
+                                              tuple(jnp.asarray(p) for p in parts),
+                                              jnp.asarray([0.0, 0.02]))
+    assert np.min(ref) < 0 < np.max(ref)
+    np.testing.assert_allclose(np.asarray(got), ref, rtol=0, atol=1e-15)

@@ -86,6 +86,8 @@ def test_three_link_bend_goes_round_the_circle_its_straight_plan_crosses(bend_pl
     assert fine.contacts == () and min(fine.body_m) > 1e-3  # the fine grid: clear too
     assert bent.dynamics.max_error_m < 1e-3  # 20 s: the rigid plan holds under the coupled model
     assert bent.warnings == ()  # a good plan says nothing
+    assert bent.summary["collision_count"] == 0 and straight.summary["collision_count"] > 0
+    assert bent.summary["fine_body_clearance_m"] == min(fine.body_m)
     # It bends: the middle joint goes another way than the straight plan's.
     assert np.max(np.abs(bent.theta - straight.theta)) > 0.3
 

@@ -116,17 +116,7 @@ class Plan:
             "oracle_max_gap_rad": float(np.max(self.oracle.gap)),
             "oracle_branch": evaluate.branch_label(self.oracle.branch),
             "oracle_branch_flips": self.oracle.flips,
-        }) | self._fine_clearance()
-
-    def _fine_clearance(self) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        fine = self.dynamics.clearance
-        if fine is not None:  # the judge's fine grid, motion and settle, per obstacle
-            out["fine_tip_clearance_m"] = min(fine.tip_m)
-            out["fine_body_clearance_m"] = min(fine.body_m)
-            out["collision_count"] = len(fine.contacts)
-            out["first_collision_t_s"] = fine.contacts[0].start_s if fine.contacts else None
-        return out
+        })
 
     def animate(self, **options):
         """This plan's motion under the coupled model as a Matplotlib animation (inline in a
@@ -157,8 +147,9 @@ class Plan:
 
 def summary(plan, middle: dict[str, Any]) -> dict[str, Any]:
     """A plan's headline numbers (DESIGN §7): errors, ΣDj and the GA stage's, then ``middle``
-    (the arm's own: deflection, oracle, ...), the stages' exits, times, and the clearance at
-    the samples. Shared by :class:`Plan` and the chain's ``ChainPlan``."""
+    (the arm's own: deflection, oracle, ...), the stages' exits, times, the clearance at the
+    samples and on the coupled judge's fine grid. Shared by :class:`Plan` and the chain's
+    ``ChainPlan``."""
     g, c = plan.ga, plan.clearance
     out: dict[str, Any] = {
         "max_error_m": float(np.max(plan.error)),
@@ -185,6 +176,12 @@ def summary(plan, middle: dict[str, Any]) -> dict[str, Any]:
         out["tip_clearance_m"] = float(np.min(c.tip[interior])) if has_interior else math.inf
         out["arm_clearance_m"] = float(np.min(c.arm))
         out["arm_collision_instants"] = int(c.collisions.size)
+    fine = getattr(plan.dynamics, "clearance", None)
+    if fine is not None:  # the judge's fine grid, motion and settle, per obstacle
+        out["fine_tip_clearance_m"] = min(fine.tip_m)
+        out["fine_body_clearance_m"] = min(fine.body_m)
+        out["collision_count"] = len(fine.contacts)
+        out["first_collision_t_s"] = fine.contacts[0].start_s if fine.contacts else None
     return out
 
 
