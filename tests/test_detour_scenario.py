@@ -1,9 +1,10 @@
 """A scenario's ``detour`` option (issue 13 item 3): the planner's path and the judge's fine path.
 
-With ``[avoidance] detour = true`` the sampled path handed to the planner keeps every chord out
-of the obstacles (:func:`flexgps.geometry.obstacles.follow_boundaries`, tested on its own in
-test_detour.py), and the coupled judge's fine-grid desired path is consistent with it: the
-samples themselves at the sample instants, their chords between the samples the detour moved.
+With ``[avoidance] detour = true`` (the default; the paper's cases turn it off) the sampled
+path handed to the planner keeps every chord out of the obstacles
+(:func:`flexgps.geometry.obstacles.follow_boundaries`, tested on its own in test_detour.py),
+and the coupled judge's fine-grid desired path is consistent with it: the samples themselves
+at the sample instants, their chords between the samples the detour moved.
 """
 
 from __future__ import annotations
@@ -27,12 +28,13 @@ THROUGH = Scenario(
     path=PathSpec(kind="line", start=(0.8, 0.8), end=(0.3, 0.3), points=41),
     theta0=(math.radians(60), math.radians(90)),
     obstacles=(obs.Circle(center=(0.55, 0.55), radius=0.1),),
+    detour=False,  # the paper's push-out; each test turns the detour on where it asks for it
 )
 
 
 def test_the_push_out_path_cuts_through_and_the_detour_does_not():
     pushed, avoid = build_path(THROUGH)
-    # The paper's push-out (the default): the points collapse onto the entry and exit and the
+    # The paper's push-out (detour = false): the points collapse onto the entry and exit and the
     # chord between them crosses the circle, 100 mm deep at its middle; measured −29.3 mm as the
     # worst chord's signed distance to the circle (its clearance, not its depth).
     assert obs.chord_clearance(THROUGH.obstacles, pushed.xy).min() < -0.02
@@ -84,7 +86,11 @@ def test_the_toml_key_and_its_errors(tmp_path):
     path = tmp_path / "case.toml"
     path.write_text(text.replace("DETOUR", "true"), encoding="utf-8")
     assert flexgps.load_scenario(path).detour is True
-    assert flexgps.load_scenario("paper-obstacle-1").detour is False  # the paper's push-out
+    path.write_text(text.replace("detour = DETOUR", ""), encoding="utf-8")
+    assert flexgps.load_scenario(path).detour is True  # the default
+    for name in ("paper-obstacle-1", "paper-obstacle-2", "fast-obstacle", "three-link-obstacle-1",
+                 "three-link-obstacle-2"):
+        assert flexgps.load_scenario(name).detour is False, name  # the paper's push-out
     path.write_text(text.replace("DETOUR", "1"), encoding="utf-8")
     with pytest.raises(ScenarioError, match=r"\[avoidance\] detour must be a bool"):
         flexgps.load_scenario(path)

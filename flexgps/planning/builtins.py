@@ -35,6 +35,7 @@ def _paper(name, path, theta0_deg, obstacle_list=(), description=""):
         obstacles=tuple(obstacle_list),
         planner=PAPER_PLANNER,
         description=description,
+        detour=False,  # the paper's push-out (§6), whose chords may cut the obstacle
     )
 
 
@@ -129,6 +130,10 @@ def _fast_builtins() -> dict[str, Scenario]:
             (60.0, -90.0),
             [obstacles.Circle(center=(0.5, 0.4), radius=0.1)],
             description="paper-obstacle-1 in 3 s, rest to rest, planned under the coupled model.",
+            # paper-obstacle-1's push-out: its chords cut the circle by 1.59 mm, and the detour
+            # measured worse here (seed 0, float64: coupled error 3.19 → 4.84 mm, the tip still
+            # 1.55 mm in, from the motion: its corners are taken at speed).
+            detour=False,
         ),
         # The body rule (issue 13, :mod:`flexgps.planning.branches`) on fast-line. A circle under
         # the elbow-down branch that fast-line takes (its links cross it from t = 1.01 s, 60 mm
@@ -203,12 +208,12 @@ def _redundant_builtins() -> dict[str, Scenario]:
         ),
         "three-link-obstacle-1": _redundant(
             "three-link-obstacle-1", THREE_LINK, obstacle_line, "three-link-obstacle",
-            paper["paper-obstacle-1"].obstacles,
+            paper["paper-obstacle-1"].obstacles, detour=False,
             description="paper-obstacle-1 on three links (0.25 + 0.25 m rigid, 0.75 m flexible).",
         ),
         "three-link-obstacle-2": _redundant(
             "three-link-obstacle-2", THREE_LINK, obstacle_line, "three-link-obstacle",
-            paper["paper-obstacle-2"].obstacles,
+            paper["paper-obstacle-2"].obstacles, detour=False,
             description="paper-obstacle-2 on three links (0.25 + 0.25 m rigid, 0.75 m flexible).",
         ),
         "four-link-line": _redundant(

@@ -144,8 +144,9 @@ class Scenario:
         pattern search, :mod:`flexgps.planning.chain_body`).
       detour: after the push-out, walk the runs of samples whose straight chords still cut an
         obstacle round its inflated boundary, same times, every chord outside it
-        (:func:`flexgps.geometry.obstacles.follow_boundaries`); off by default for now (the
-        paper's push-out; the built-ins' measured numbers are its).
+        (:func:`flexgps.geometry.obstacles.follow_boundaries`); on by default (issue 13: the
+        path handed to the planner does not cut an obstacle between its points); the paper's
+        cases and their three-link versions turn it off, keeping the paper's push-out.
       planner: the planner's static options (:class:`flexgps.planning.PlannerOptions`).
       ga_params: numeric GA hyper-parameters (:class:`flexgps.ga.GAParams`).
       dynamics: how the plan is judged under the coupled model
@@ -170,7 +171,7 @@ class Scenario:
     dynamics: DynamicsOptions = dataclasses.field(default_factory=DynamicsOptions)
     description: str = ""
     link_radius: float | tuple[float, ...] = 0.0
-    detour: bool = False
+    detour: bool = True
     body: str = "report"
 
     def __post_init__(self):
