@@ -28,6 +28,13 @@ Every refinement runs from the GA's best and its ``ps_starts − 1`` next elites
 results compete on the GA's fitness F, which is itself a tie-break along the self-motion. The
 refinements that must track exactly add a plain Ee search from the GA's best as a fallback.
 
+With the body rule (``ChainProblem.body``, ``[avoidance] body = "self-motion"``,
+:mod:`flexgps.planning.chain_body`) the GA's fitness and the error the results are ranked by
+gain the feasibility penalty, the pattern search's objectives its smooth form, and the previous
+point's angles are one more start. With a look-ahead path (three links,
+:mod:`flexgps.planning.chain_lookahead`) its configuration is a start too and anchors every
+start, and the results that track and are clear compete on their distance to it, not on F.
+
 :func:`chain_plan_arrays` is pure and takes only a key, a :class:`ChainProblem` pytree and static
 options, so a sweep vmaps it over keys and weights.
 """
