@@ -2,7 +2,7 @@
 
 The chain planner is per point: at each sample it chooses a configuration near the previous
 one. With obstacles that is greedy, and measured it walks into dead ends: the straight arm's
-family of clear configurations ends under an obstacle, and the plan gives up 65–336 mm of
+family of clear configurations ends under an obstacle, and the plan gives up 65–322 mm of
 tracking to keep the body clear (README). The look-ahead plans the self-motion for the whole
 path first, by dynamic programming over it, discretised:
 
