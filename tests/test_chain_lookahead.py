@@ -18,8 +18,8 @@ import pytest
 import flexgps
 from flexgps.geometry import obstacles as obs
 from flexgps.physics import chain_kinematics as ck
+from flexgps.planning import chain_body, chain_problem
 from flexgps.planning import chain_lookahead as la
-from flexgps.planning import chain_problem
 
 
 def test_every_candidate_puts_the_tip_exactly_on_its_target_with_deflections():
@@ -52,10 +52,11 @@ def _small_prep():
 
 def test_the_dynamic_programme_equals_brute_force_over_every_path():
     prep, grid = _small_prep(), 12
-    found = la.clear_path(prep, grid=grid)
+    stations, w = chain_body.station_deflection(prep)
+    found = la.clear_path(prep, stations, w, grid=grid)
     cand = la.candidates(prep.targets, prep.scenario.arm.lengths, prep.end_w, prep.end_slope,
                          grid)
-    v = la._violation(prep, cand)
+    v = la._violation(prep, cand, stations, w)
     keep = [np.flatnonzero(np.isfinite(v[k])) for k in range(4)]
     theta0 = np.asarray(prep.scenario.theta0)
     best = np.inf

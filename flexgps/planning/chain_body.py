@@ -51,7 +51,8 @@ from flexgps.planning.branches import CLEAR_TOLERANCE
 from flexgps.planning.scenarios import link_radii
 
 __all__ = ["BODY_PENALTY", "BODY_SLOPE", "BODY_STATIONS", "BODY_STIFFNESS", "ChainBody",
-           "body_arrays", "penalty", "smooth_penalty", "violation"]
+           "body_arrays", "penalty", "smooth_penalty", "station_deflection",
+           "violation"]
 
 #: The constant part of the penalty: above any feasible F in the search window (as
 #: :data:`flexgps.planning.fitness.BRANCH_PENALTY`).
@@ -79,20 +80,27 @@ class ChainBody(NamedTuple):
     reference: jax.Array | None = None
 
 
-def body_arrays(prep, dtype) -> ChainBody:
-    """The :class:`ChainBody` of a prepared chain scenario (host side, before jit)."""
-    s = prep.scenario
-    lengths = s.arm.lengths
+def station_deflection(prep) -> tuple[np.ndarray, np.ndarray]:
+    """Each link's :data:`BODY_STATIONS` stations (n, S) m and its deflection there under the
+    sampling model at every sample (N, n, S) m: the body the fitness and the look-ahead see."""
+    lengths = prep.scenario.arm.lengths
     stations = np.linspace(0.0, 1.0, BODY_STATIONS)[None, :] * lengths[:, None]
     with jax.enable_x64(True):
         w = np.asarray(chain_deflection.body_deflection(prep.deflection, stations, prep.t))
+    return stations, w
+
+
+def body_arrays(prep, dtype) -> ChainBody:
+    """The :class:`ChainBody` of a prepared chain scenario (host side, before jit)."""
+    s = prep.scenario
+    stations, w = station_deflection(prep)
     return ChainBody(
         obstacles=obstacle_arrays(evaluate.exact_shapes(s.obstacles), dtype),
         stations=jnp.asarray(stations, dtype),
         w=jnp.asarray(w, dtype),
         radii=jnp.asarray(link_radii(s), dtype),
-        reference=(jnp.asarray(chain_lookahead.clear_path(prep).theta, dtype) if s.arm.n == 3
-                   else None),
+        reference=(jnp.asarray(chain_lookahead.clear_path(prep, stations, w).theta, dtype)
+                   if s.arm.n == 3 else None),
     )
 
 

@@ -36,7 +36,6 @@ import jax
 import numpy as np
 
 from flexgps import geometry
-from flexgps.physics import chain_deflection
 from flexgps.physics import chain_kinematics as ck
 from flexgps.planning import evaluate
 from flexgps.planning.branches import CLEAR_TOLERANCE
@@ -98,26 +97,27 @@ def candidates(targets, lengths, end_w, end_slope, grid: int = GRID) -> np.ndarr
     return np.concatenate(out, axis=1)
 
 
-def _violation(prep, theta: np.ndarray) -> np.ndarray:
-    """(N, C) summed depth (m) beyond 1 µm of every candidate's links (NaN candidates: inf)."""
+def _violation(prep, theta: np.ndarray, stations, w) -> np.ndarray:
+    """(N, C) summed depth (m) beyond 1 µm of every candidate's links (NaN candidates: inf);
+    ``stations`` (n, S) m and ``w`` (N, n, S) m as :func:`.chain_body.station_deflection`'s."""
     s = prep.scenario
     lengths = s.arm.lengths
-    from flexgps.planning.chain_body import BODY_STATIONS  # chain_body imports this module
-
-    stations = np.linspace(0.0, 1.0, BODY_STATIONS)[None, :] * lengths[:, None]
     with jax.enable_x64(True):
-        w = np.asarray(chain_deflection.body_deflection(prep.deflection, stations, prep.t))
         ok = np.isfinite(theta).all(axis=-1)
         th = np.where(ok[..., None], theta, 0.0)
-        pts = np.asarray(ck.body_points(th, lengths, stations, w[:, None], prep.end_slope[:, None]))
+        pts = np.asarray(ck.body_points(th, lengths, stations, np.asarray(w)[:, None],
+                                        prep.end_slope[:, None]))
     parts = tuple(pts[..., j, :, :] for j in range(lengths.shape[0]))
     sd = geometry.body_clearances(evaluate.exact_shapes(s.obstacles), parts, radius=link_radii(s))
     v = np.sum(np.maximum(-sd - CLEAR_TOLERANCE, 0.0), axis=(-2, -1))
     return np.where(ok, v, np.inf)
 
 
-def clear_path(prep, grid: int = GRID) -> LookAhead:
+def clear_path(prep, stations, w, grid: int = GRID) -> LookAhead:
     """The look-ahead path of a prepared three-link chain scenario (module docstring).
+
+    ``stations`` (n, S) m and ``w`` (N, n, S) m: each link's stations and its deflection there
+    at every sample (:func:`.chain_body.station_deflection`, the planner's own).
 
     Raises:
       ValueError: the chain has not three links, or a point is out of reach from every θ1
@@ -127,7 +127,7 @@ def clear_path(prep, grid: int = GRID) -> LookAhead:
     if s.arm.n != 3:
         raise ValueError(f"the look-ahead is for chains of 3 links, got {s.arm.n}")
     cand = candidates(prep.targets, s.arm.lengths, prep.end_w, prep.end_slope, grid)
-    v = _violation(prep, cand)
+    v = _violation(prep, cand, stations, w)
     keep = [np.flatnonzero(np.isfinite(v[k])) for k in range(cand.shape[0])]  # reachable
     for k, idx in enumerate(keep):
         if idx.size == 0:
