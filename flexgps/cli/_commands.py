@@ -105,6 +105,8 @@ def cmd_run(args) -> int:
     )
     for message in result.warnings:  # shown even with --quiet: they concern the result
         print(f"flexgps: warning: {message}", file=sys.stderr)
+    for message in getattr(result, "notes", ()):
+        print(f"flexgps: note: {message}", file=sys.stderr)
     out = Path(args.out)
     files = {
         "result.json": io.write_json(

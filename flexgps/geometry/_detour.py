@@ -8,6 +8,7 @@ on a support line (docs/geometry.md, "Detours"). Plain numpy float64, run before
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import NamedTuple
 
 import numpy as np
@@ -16,7 +17,7 @@ from flexgps import _checks as checks
 from flexgps.geometry import paths as _paths
 from flexgps.geometry._avoidance import ObstacleError, _check_count, _check_path, _clear_path
 from flexgps.geometry._body import segment_signed_distance
-from flexgps.geometry._distance import _default_atol, clearance
+from flexgps.geometry._distance import _default_atol, clearance, signed_distance
 from flexgps.geometry._shapes import _check_obstacles, _Disk, _model
 
 #: Most the two chords at a detour point may exceed the boundary between its contacts: on an arc
@@ -181,15 +182,45 @@ def _side(centre, xy) -> str:
     return "right" if d[0] * q[1] - d[1] * q[0] > 1e-9 * np.hypot(*d) * np.hypot(*q) else "left"
 
 
-def _route(members, obstacles, xy, s, left, right, ends, tol):
+def run_side(obstacles, xy) -> str:
+    """The side, ``"left"`` or ``"right"`` of the path, that :func:`follow_boundaries` takes
+    round the hull of ``obstacles`` (a sequence, or one) for the run ``xy`` (m >= 3, 2) m, its two
+    brackets included: where most of its interior points lie (docs/geometry.md, "Detours")."""
+    obs = _check_obstacles(obstacles)
+    arr = checks.real_array(xy, "xy", unit="m")
+    if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 3 or not obs:
+        raise ValueError(f"run_side needs obstacles and xy of shape (m >= 3, 2), got {arr.shape}")
+    return _side(_disks(obs, False)[0].mean(axis=0), arr)
+
+
+def _check_sides(sides, count: int) -> dict:
+    """``sides`` as ``{obstacle index: "left" | "right"}`` (None: {}); ValueError otherwise."""
+    if sides is None:
+        return {}
+    if not isinstance(sides, Mapping):
+        raise TypeError(f"sides must be a mapping of obstacle index to side, got {sides!r:.60}")
+    out = {}
+    for k, side in sides.items():
+        ok = isinstance(k, (int, np.integer)) and not isinstance(k, bool) and 0 <= k < count
+        if not ok or side not in ("left", "right"):
+            raise ValueError(
+                f"sides maps an obstacle index in [0, {count}) to 'left' or 'right', got "
+                f"{k!r}: {side!r}"
+            )
+        out[int(k)] = side
+    return out
+
+
+def _route(members, obstacles, xy, s, left, right, ends, tol, forced=None):
     """(left, right, side, points): a detour round the members' hull for points left+1..right-1.
 
-    Widened by a point a side (brackets inside an obstacle skipped) until it fits; ObstacleError
-    past the allowed brackets (``ends``: obstacles holding the start, the goal, not allowed).
+    On the side ``forced`` ("left", "right"; None: :func:`_side`'s). Widened by a point a side
+    (brackets inside an obstacle skipped) until it fits; ObstacleError past the allowed brackets
+    (``ends``: obstacles holding the start, the goal, not allowed).
     """
     obs = [obstacles[k] for k in members]
     lo, hi = int(bool(ends[0] & set(members))), len(xy) - 1 - int(bool(ends[1] & set(members)))
-    side = _side(_disks(obs, False)[0].mean(axis=0), xy[left : right + 1])
+    side = forced or _side(_disks(obs, False)[0].mean(axis=0), xy[left : right + 1])
     mirror = np.array([1.0, -1.0]) if side == "left" else np.ones(2)
     v, r = _disks(obs, side == "left")
     while True:
@@ -210,6 +241,8 @@ def _route(members, obstacles, xy, s, left, right, ends, tol):
                 f"{tuple(xy[i].tolist())}) around obstacle(s) {names}: too few points to turn "
                 "round it in chords of at most 90° of arc, or an end between obstacles"
             )
+            if forced:
+                what += f" on its {forced} side (forced)"
             raise _fail(what, i, xy, members[0], obs[0])
         left, right = max(lo, left - 1), min(hi, right + 1)
         while left > lo and clearance(obs, xy[left]) < -tol:
@@ -218,7 +251,15 @@ def _route(members, obstacles, xy, s, left, right, ends, tol):
             right += 1
 
 
-def follow_boundaries(path, obstacles, *, max_iterations: int = 50, max_sweeps: int = 20):
+def follow_boundaries(
+    path,
+    obstacles,
+    *,
+    max_iterations: int = 50,
+    max_sweeps: int = 20,
+    sides=None,
+    sides_only: bool = False,
+):
     """Push the path out (:func:`clear_path`), then route its chords around the obstacles.
 
     Each sweep, obstacle by obstacle, takes the maximal runs of chords entering it (first sweep:
@@ -230,11 +271,22 @@ def follow_boundaries(path, obstacles, *, max_iterations: int = 50, max_sweeps: 
     an obstacle whose points it replaced goes round both. Endpoints never move; the chord from
     one inside an obstacle is left (the push-out warns, :class:`EndpointInsideWarning`).
 
+    ``sides`` forces the side round particular obstacles (the body's far-side rule,
+    :mod:`flexgps.planning.far_side`): a detour round a cluster goes round on the side of its
+    lowest-indexed member in ``sides``, the other side possibly the long way round (widened and
+    refused as any other). In the first sweep a forced obstacle's runs also take the chords at
+    interior points on or inside its boundary (the push-out's points when ``path`` is already
+    pushed out), so they are walked round on that side even where no chord enters it.
+
     Args:
       path: a :class:`flexgps.geometry.paths.Path`, n >= 2 points.
       obstacles: a sequence of :class:`Circle`, :class:`Triangle`, :class:`Polygon`.
       max_iterations: most push-out sweeps (:func:`clear_path`), >= 1.
       max_sweeps: most detour sweeps, >= 1.
+      sides: None (each side chosen as above; the same output bit for bit) or a mapping of
+        obstacle index to ``"left"`` or ``"right"`` (of the path, as in ``detours``).
+      sides_only: walk round the obstacles in ``sides`` only (and those they cluster with);
+        the others' chords are left as the push-out put them.
 
     Returns:
       :class:`DetourResult`; the path unchanged where no chord enters an obstacle.
@@ -248,6 +300,7 @@ def follow_boundaries(path, obstacles, *, max_iterations: int = 50, max_sweeps: 
     max_sweeps = _check_count(max_sweeps, "max_sweeps", 1)
     pushed = _clear_path(path, obstacles, max_iterations, stacklevel=3)
     obstacles = _check_obstacles(obstacles)
+    sides = _check_sides(sides, len(obstacles))
     xy, tol = pushed.path.xy.copy(), _default_atol(np.float64)
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path.xy, axis=0).T))])
     ends = tuple({k for name, k in pushed.endpoint_inside if name == e} for e in ("start", "goal"))
@@ -257,11 +310,16 @@ def follow_boundaries(path, obstacles, *, max_iterations: int = 50, max_sweeps: 
     for sweep in range(max_sweeps + 1):
         found = False
         for j, ob in enumerate(obstacles):
+            if sides_only and not any(group[k] == group[j] for k in sides):
+                continue
             sd = segment_signed_distance(ob, xy[:-1], xy[1:])
             bad = sd < -tol
             if sweep == 0:  # and the chords at the points pushed out of this obstacle
                 by = np.flatnonzero(pushed.moved_by == j)
                 bad[by - 1], bad[by] = True, True
+                if j in sides:  # and at its interior points on (or in) its boundary
+                    on = 1 + np.flatnonzero(signed_distance(ob, xy[1:-1]) <= tol)
+                    bad[on - 1], bad[on] = True, True
             bad[: int(j in ends[0])], bad[len(bad) - int(j in ends[1]) :] = False, False
             if bad.any() and sweep == max_sweeps:
                 k = int(np.argmin(np.where(bad, sd, np.inf)))
@@ -278,7 +336,10 @@ def follow_boundaries(path, obstacles, *, max_iterations: int = 50, max_sweeps: 
                 hit = True
                 while hit:  # a detour entering an obstacle whose points it replaced: merge them
                     members = [k for k, g in enumerate(group) if g == group[j]]
-                    lft, rgt, side, pts = _route(members, obstacles, xy, s, left, right, ends, tol)
+                    forced = next((sides[k] for k in members if k in sides), None)
+                    lft, rgt, side, pts = _route(
+                        members, obstacles, xy, s, left, right, ends, tol, forced
+                    )
                     c = np.concatenate([xy[lft : lft + 1], pts, xy[rgt : rgt + 1]])
                     near = {k for k in owner[lft + 1 : rgt] if k >= 0 and group[k] != group[j]}
                     hit = {group[k] for k in near if min(chord_clearance(obstacles[k], c)) < -tol}
@@ -295,4 +356,4 @@ def follow_boundaries(path, obstacles, *, max_iterations: int = 50, max_sweeps: 
     return DetourResult(new_path, moved, detours, chords, clearance(obstacles, xy), sweeps)
 
 
-__all__ = ["DetourResult", "chord_clearance", "follow_boundaries"]
+__all__ = ["DetourResult", "chord_clearance", "follow_boundaries", "run_side"]

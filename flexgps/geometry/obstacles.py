@@ -16,7 +16,7 @@ from flexgps.geometry._avoidance import (
     paper_push_out,
     push_out,
 )
-from flexgps.geometry._detour import DetourResult, chord_clearance, follow_boundaries
+from flexgps.geometry._detour import DetourResult, chord_clearance, follow_boundaries, run_side
 from flexgps.geometry._distance import clearance, contains, signed_distance
 from flexgps.geometry._shapes import (
     APPROXIMATIONS,
@@ -52,5 +52,6 @@ __all__ = [
     "follow_boundaries",
     "paper_push_out",
     "push_out",
+    "run_side",
     "signed_distance",
 ]

@@ -109,7 +109,8 @@ def result_document(plan, wall_time_s: float | None = None) -> dict[str, Any]:
 
 
 def _header(plan, summary: dict[str, Any]) -> dict[str, Any]:
-    """The opening keys of every ``result.json``: scenario, description, seed, summary, warnings."""
+    """The opening keys of every ``result.json``: scenario, description, seed, summary, warnings
+    (what is not good), notes (what the user should know of a good plan)."""
     s = plan.scenario
     return {
         "scenario": s.name,
@@ -117,6 +118,7 @@ def _header(plan, summary: dict[str, Any]) -> dict[str, Any]:
         "seed": plan.seed,
         "summary": summary,
         "warnings": list(plan.warnings),
+        "notes": list(getattr(plan, "notes", ())),
     }
 
 

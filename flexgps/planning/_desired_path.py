@@ -12,18 +12,30 @@ from flexgps.geometry import obstacles, paths
 if TYPE_CHECKING:
     from flexgps.planning.scenarios import Scenario
 
-__all__ = ["build_path"]
+__all__ = ["build_path", "build_path_detours"]
 
 
-def build_path(scenario: Scenario, *, points: int | None = None):
+def build_path(scenario: Scenario, *, points: int | None = None, sides=None):
     """The desired tip path after obstacle avoidance.
 
     ``points`` (default: the scenario's) samples the same continuous path more finely: the
-    coupled judge's fine grid (:mod:`flexgps.planning.coupled`).
+    coupled judge's fine grid (:mod:`flexgps.planning.coupled`). ``sides`` (a mapping of
+    obstacle index to ``"left"``/``"right"``, or the pairs of ``Prepared.sides``; default none)
+    forces the detour round those obstacles onto that side of the path
+    (:func:`flexgps.geometry.obstacles.follow_boundaries`; the body's far-side rule,
+    :mod:`flexgps.planning.far_side`); without ``scenario.detour`` only those obstacles are
+    walked round, the others keep the push-out.
 
     Returns ``(path, avoidance)``: a :class:`flexgps.geometry.paths.Path` and the
     :class:`flexgps.geometry.obstacles.AvoidanceResult` (None without obstacles).
     """
+    path, avoidance, _ = build_path_detours(scenario, points=points, sides=sides)
+    return path, avoidance
+
+
+def build_path_detours(scenario: Scenario, *, points: int | None = None, sides=None):
+    """As :func:`build_path`, and its detours: ``(path, avoidance, detours)``, ``detours`` the
+    list of :attr:`flexgps.geometry.obstacles.DetourResult.detours` (``[]`` without a detour)."""
     spec = scenario.path
     if points is not None:
         spec = dataclasses.replace(spec, points=points)
@@ -37,7 +49,7 @@ def build_path(scenario: Scenario, *, points: int | None = None):
             max_iterations=scenario.avoidance_iterations,
             **common,
         )
-        return _detour(scenario, result)
+        return _detour(scenario, result, sides)
     if spec.kind == "line":
         path = paths.line(spec.start, spec.end, **common)
     elif spec.kind == "circle":
@@ -52,20 +64,26 @@ def build_path(scenario: Scenario, *, points: int | None = None):
     else:
         path = paths.waypoints(spec.waypoints, **common)
     if not scenario.obstacles:
-        return path, None
+        return path, None, []
     result = obstacles.clear_path(
         path, scenario.obstacles, max_iterations=scenario.avoidance_iterations
     )
-    return _detour(scenario, result)
+    return _detour(scenario, result, sides)
 
 
-def _detour(scenario: Scenario, result):
-    """``(path, avoidance)`` of the push-out ``result``, its chords walked round the obstacles
-    when ``scenario.detour`` (the record's path, ``moved`` and ``clearance`` then the detour's)."""
-    if not scenario.detour:
-        return result.path, result
+def _detour(scenario: Scenario, result, sides):
+    """``(path, avoidance, detours)`` of the push-out ``result``, its chords walked round the
+    obstacles when ``scenario.detour`` or ``sides`` (the record's path, ``moved`` and
+    ``clearance`` then the detour's)."""
+    sides = dict(sides or {})
+    if not scenario.detour and not sides:
+        return result.path, result, []
     d = obstacles.follow_boundaries(
-        result.path, scenario.obstacles, max_iterations=scenario.avoidance_iterations
+        result.path,
+        scenario.obstacles,
+        max_iterations=scenario.avoidance_iterations,
+        sides=sides or None,
+        sides_only=not scenario.detour,  # the paper's push-out elsewhere
     )
     result = result._replace(path=d.path, moved=result.moved | d.moved, clearance=d.clearance)
-    return result.path, result
+    return result.path, result, d.detours

@@ -73,6 +73,11 @@ class Plan:
       simulation: the coupled judge's :class:`~flexgps.physics.Simulation` (numpy, with the
         desired path), which ``flexgps.simulate(plan)`` returns without simulating again while
         it is still this plan's (:meth:`judged_simulation`); simulation_of: what it simulated.
+      notes: lines about the plan that are no fault of it (e.g. the far-side rule took the path
+        round an obstacle's other side); unlike ``warnings`` they leave ``summary['ok']``.
+      detour_sides: ``(obstacle index, "left" | "right")`` pairs whose detour side the body's
+        far-side rule forced (:mod:`flexgps.planning.far_side`; ``()``: none), so that
+        ``build_path(plan.scenario, sides=plan.detour_sides)`` is this plan's path.
     """
 
     scenario: Scenario
@@ -95,6 +100,8 @@ class Plan:
     run_time_s: float
     simulation: Any = dataclasses.field(default=None, repr=False, compare=False)
     simulation_of: Any = dataclasses.field(default=None, repr=False, compare=False)
+    detour_sides: tuple = ()
+    notes: tuple[str, ...] = ()
 
     def judged_simulation(self):
         """The judge's simulation if it is still this plan's (the same scenario object, the
@@ -231,14 +238,19 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
     joint_step = np.sum((theta - prev) ** 2, axis=-1)
     gap, branch, flips = evaluate.oracle_gap(theta, prep.targets, prep.w_tips, s.arm.L1, s.arm.L2)
     avoid = prep.avoidance
-    body = evaluate.body_clearance(prep, theta)
+    dynamics, lines, sim = coupled.judge(s, prep.t, theta, prep.targets, float(np.max(error)))
+    if stage is None:
+        body = evaluate.body_clearance(prep, theta)
+    else:  # the inverted joints bend against the deflection: the arm as it really is there
+        body = _sampled_body(s, prep, sim)
     arm_clear = None if body is None else body.min(axis=(1, 2))
+    depth = evaluate.collision_depth(body, evaluate.obstacle_margins(s))
     clear = Clearance(
         moved=np.zeros(prep.t.shape, bool) if avoid is None else np.asarray(avoid.moved),
         path=evaluate.clearance(s.obstacles, prep.targets),
         tip=evaluate.clearance(s.obstacles, tip),
         arm=arm_clear,
-        collisions=evaluate.collision_instants(arm_clear),
+        collisions=evaluate.collision_instants(depth),
         body=body,
     )
     messages = list(prep.warnings)
@@ -255,12 +267,11 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
         first = clear.collisions[0]
         messages.append(
             f"the arm's links enter an obstacle at {clear.collisions.size} interior instant(s), "
-            f"first t = {prep.t[first]:g} s (depth {-arm_clear[first]:.3g} m); like the paper, "
+            f"first t = {prep.t[first]:g} s (depth {depth[first]:.3g} m); like the paper, "
             "flexgps keeps only the tip out of obstacles"
         )
     if stage is not None:
         messages += inversion.diagnose(stage)
-    dynamics, lines, sim = coupled.judge(s, prep.t, theta, prep.targets, float(np.max(error)))
     messages += lines
     return Plan(
         scenario=s,
@@ -283,14 +294,31 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
         simulation_of=(s, prep.t.copy(), theta.copy()),
         compile_time_s=float(compile_s),
         run_time_s=float(run_s),
+        detour_sides=prep.sides,
+        notes=prep.notes,
     )
+
+
+def _sample_indices(s: Scenario, prep: Prepared) -> np.ndarray:
+    """(n,) the coupled judge's fine-grid indices of the sample instants t_k."""
+    return dynamics.grid(s.arm, prep.t, dt=s.dynamics.dt, settle=s.dynamics.settle).sample_indices()
 
 
 def _sampled_deflection(s: Scenario, prep: Prepared, theta) -> np.ndarray:
     """(n,) w(L2, t_k) of the coupled simulation of ``theta`` at the sample instants, m."""
     sim, _ = coupled.simulate(s, prep.t, theta, prep.targets)
-    g = dynamics.grid(s.arm, prep.t, dt=s.dynamics.dt, settle=s.dynamics.settle)
-    return np.asarray(sim.w_tip[g.sample_indices()], dtype=float)
+    return np.asarray(sim.w_tip[_sample_indices(s, prep)], dtype=float)
+
+
+def _sampled_body(s: Scenario, prep: Prepared, sim) -> np.ndarray | None:
+    """(n, M, 2) the links' clearances (m) at the samples in the coupled simulation ``sim``: link
+    2 as it bends there (φ·η), not as the planner's rigid model draws it (a coupled plan's
+    joints are off the rigid IK on purpose: fast-obstacle's read 8.96 mm deep that way)."""
+    at = _sample_indices(s, prep)
+    samples = sim._replace(theta=np.asarray(sim.theta)[at], eta=np.asarray(sim.eta)[at],
+                           tip=np.asarray(sim.tip)[at])  # the n instants only, not the grid
+    body = coupled.body_clearance(s, samples)
+    return None if body is None else np.asarray(body[0][:, :, 1:])
 
 
 def check_seed(seed) -> int:
@@ -341,7 +369,7 @@ def plan(scenario: Scenario | str, seed: int = 0, **overrides) -> Plan | ChainPl
         trace = jax.block_until_ready(compiled(key, problem))
         run_s = time.perf_counter() - t0
         result = assemble(prep, seed, trace, compile_s, run_s)
-    news = result.warnings[len(prep.warnings) :]
+    news = result.warnings[len(prep.warnings) :]  # the endpoints' lines were issued already
     if news:
         warnings.warn(f"{scenario.name}: " + "; ".join(news), PlanWarning, stacklevel=2)
     return result

@@ -241,6 +241,8 @@ def _run_variant(scenario, values, todo, chunk: int, shard: bool, timing: dict):
     """Yield the summary of each chunk of ``todo`` (``(c1, seed)`` members of one variant)."""
     chain = isinstance(scenario.arm, Chain)
     prep = chain_sweep.prepare(scenario) if chain else prepare(scenario)
+    for note in getattr(prep, "notes", ()):  # e.g. the far-side rule moved the path (.far_side)
+        warnings.warn(f"{scenario.name}: {note}", UserWarning, stacklevel=3)
     base = chain_sweep.problem_arrays(prep) if chain else problem_arrays(prep)
     batched = chain_sweep.batched if chain else _batched
     options = scenario.planner

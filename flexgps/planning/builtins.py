@@ -75,8 +75,8 @@ def _builtins() -> dict[str, Scenario]:
 
 #: The fast cases (issue 11): the paper's arm and paths, rest-to-rest smooth timing, durations
 #: chosen so the rigid plan's coupled tip error is at least 5 mm (measured, seed 0: fast-line
-#: 2 s → 6.1 mm, fast-circle 5 s → 7.5 mm, fast-obstacle 3 s → 42 mm), planned with the coupled
-#: model, tracking first (C1 = 0.9), 1 s of settle.
+#: 2 s → 6.1 mm, fast-circle 5 s → 7.5 mm, fast-obstacle 3 s → 42 mm, 48 mm with its margin),
+#: planned with the coupled model, tracking first (C1 = 0.9), 1 s of settle.
 FAST_DYNAMICS = DynamicsOptions(settle=1.0)
 
 
@@ -128,11 +128,15 @@ def _fast_builtins() -> dict[str, Scenario]:
                 timing="smooth",
             ),
             (60.0, -90.0),
-            [obstacles.Circle(center=(0.5, 0.4), radius=0.1)],
-            description="paper-obstacle-1 in 3 s, rest to rest, planned under the coupled model.",
-            # paper-obstacle-1's push-out: its chords cut the circle by 1.59 mm, and the detour
-            # measured worse here (seed 0, float64: coupled error 3.19 → 4.84 mm, the tip still
-            # 1.55 mm in, from the motion: its corners are taken at speed).
+            # A 5 mm safety margin (the paper's R = radius + safety distance): the coupled plan
+            # leaves the path by 3.3 mm at the push-out's corners, so with the paper's margin of
+            # 0 its tip and link 2 touched the circle by 1.6 mm on the fine grid; with 5 mm they
+            # stay 2.7 mm clear of it (seed 0, float64). The margin is what that error uses up.
+            [obstacles.Circle(center=(0.5, 0.4), radius=0.1, margin=0.005)],
+            description="paper-obstacle-1 in 3 s, rest to rest, planned under the coupled "
+            "model, with a 5 mm safety margin round the circle.",
+            # paper-obstacle-1's push-out: the detour measured worse here (seed 0, float64, margin
+            # 0: coupled error 3.19 → 4.84 mm; margin 5 mm: 3.28 → 3.73 mm).
             detour=False,
         ),
         # The body rule (issue 13, :mod:`flexgps.planning.branches`) on fast-line. A circle under
@@ -245,10 +249,29 @@ def _redundant_builtins() -> dict[str, Scenario]:
 
 BUILTIN = {**_builtins(), **_fast_builtins(), **_redundant_builtins()}
 
+#: The built-ins with obstacles that reproduce the paper's obstacle cases (§6), on its arm and on
+#: chains: the paper's free-vibration model, its timing and its push-out onto the obstacles'
+#: boundaries with no safety margin (paper-obstacle-2's goal on the triangle's vertex). The judge
+#: shakes their plans by 0.28 m, so their bodies enter the obstacles on the fine grid, and each
+#: plan says so in one line; no geometric rule keeps such a motion off them, and a path on a
+#: boundary with a margin of 0 leaves no room for any error. Every other built-in with obstacles
+#: keeps the whole arm clear of them on the fine grid, or is refused (``no-clear-branch``):
+#: tested in tests/test_builtin_clearance.py.
+PAPER_REPRODUCTIONS = ("paper-obstacle-1", "paper-obstacle-2", "three-link-obstacle-1",
+                       "three-link-obstacle-2")
+
 
 def builtin_names() -> tuple[str, ...]:
     """Names of the built-in scenarios."""
     return tuple(BUILTIN)
 
 
-__all__ = ["BUILTIN", "FAST_DYNAMICS", "FOUR_LINK", "PAPER_PLANNER", "THREE_LINK", "builtin_names"]
+__all__ = [
+    "BUILTIN",
+    "FAST_DYNAMICS",
+    "FOUR_LINK",
+    "PAPER_PLANNER",
+    "PAPER_REPRODUCTIONS",
+    "THREE_LINK",
+    "builtin_names",
+]

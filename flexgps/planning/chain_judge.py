@@ -203,8 +203,8 @@ def judge_chain(scenario: Scenario, t, theta, targets, model, sampled_max_error:
                    for j in scenario.arm.flexible]
         em = np.where(np.isfinite(err[motion]), err[motion], np.inf)
         body = chain_body_clearance(scenario, sim, model if deflection is None else deflection)
-        fine = None if body is None else clearance_record(sim.t, t[-1], body,
-                                                          link_radii(scenario))
+        fine = None if body is None else clearance_record(
+            sim.t, t[-1], body, link_radii(scenario), evaluate.obstacle_margins(scenario))
         record = DynamicsCheck(
             max_error_m=float(np.max(err[motion])),
             rms_error_m=float(np.sqrt(np.mean(err[motion] ** 2))),

@@ -207,12 +207,13 @@ def _clearance(prep: ChainPrepared, tip: np.ndarray, theta: np.ndarray, eta=None
     s, avoid = prep.scenario, prep.avoidance
     body = body_clearance(prep, theta, eta)
     arm = None if body is None else body.min(axis=(1, 2))
+    depth = evaluate.collision_depth(body, evaluate.obstacle_margins(s))
     return Clearance(
         moved=np.zeros(prep.t.shape, bool) if avoid is None else np.asarray(avoid.moved),
         path=evaluate.clearance(s.obstacles, prep.targets),
         tip=evaluate.clearance(s.obstacles, tip),
         arm=arm,
-        collisions=evaluate.collision_instants(arm),
+        collisions=evaluate.collision_instants(depth),
         body=body,
     )
 
@@ -264,9 +265,10 @@ def assemble_chain(prep: ChainPrepared, seed: int, trace, compile_s: float,
     )
     if clear.collisions.size:
         first = clear.collisions[0]
+        depth = evaluate.collision_depth(clear.body, evaluate.obstacle_margins(s))[first]
         messages.append(
             f"the arm's links enter an obstacle at {clear.collisions.size} interior sample(s), "
-            f"first t = {prep.t[first]:g} s (depth {-clear.arm[first]:.3g} m); "
+            f"first t = {prep.t[first]:g} s (depth {depth:.3g} m); "
             + ("the self-motion found no clear configuration there" if s.body == "self-motion"
                else "the planner keeps only the tip out of obstacles")
         )

@@ -218,12 +218,15 @@ def _polyline_distance(points: np.ndarray, curve: np.ndarray) -> np.ndarray:
     return out
 
 
-def _curve(scenario: Scenario, fallback: np.ndarray, fallback_of: str) -> tuple[np.ndarray, str]:
-    """The path curve (S, 2) m, densely; where it cannot be built, ``fallback`` and a note."""
+def _curve(
+    scenario: Scenario, fallback: np.ndarray, fallback_of: str, sides=()
+) -> tuple[np.ndarray, str]:
+    """The path curve (S, 2) m, densely, round the obstacles on the plan's forced ``sides``
+    (``Plan.detour_sides``); where it cannot be built, ``fallback`` and a note."""
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", EndpointInsideWarning)
-            path, _ = build_path(scenario, points=GEOMETRIC_POINTS)
+            path, _ = build_path(scenario, points=GEOMETRIC_POINTS, sides=sides)
         return np.asarray(path.xy, dtype=float), ""
     except ValueError as err:  # ObstacleError is a ValueError
         note = f"the geometric error is against the {fallback_of} plan's fine-grid path ({err})"
@@ -369,7 +372,7 @@ def compare(
         fine = np.asarray(sims[first].desired)[
             np.asarray(sims[first].t) <= plans[first].t[-1] + 1e-9
         ]
-        curve, note = _curve(scenario, fine, first)
+        curve, note = _curve(scenario, fine, first, plans[first].detour_sides)
         notes += [note] if note else []
     rows, shapers = {}, {}
     shaped = [m for m in methods if m in _SHAPED]

@@ -60,12 +60,14 @@ def fine_desired(scenario: Scenario, t, targets, sim_t) -> tuple[np.ndarray, str
     With ``scenario.detour`` the samples walk round the obstacles on chords that stay out of
     them (:func:`flexgps.geometry.obstacles.follow_boundaries`); a detour of the fine path
     would walk round at its own timing, so between samples the detour moved the desired path
-    is their chord instead (the pushed-out fine path elsewhere).
+    is their chord instead (the pushed-out fine path elsewhere). So it is wherever ``targets``
+    differ from the scenario's pushed-out samples, with or without ``scenario.detour``: a side
+    forced by the body's far-side rule (:mod:`flexgps.planning.far_side`) is followed too.
     """
     t, sim_t = np.asarray(t, dtype=float), np.asarray(sim_t, dtype=float)
     motion = int(np.count_nonzero(in_motion(t, sim_t)))
     note = ""
-    detour = scenario.detour and bool(scenario.obstacles)
+    detour = bool(scenario.obstacles)  # the samples' chords wherever a detour moved them
     try:
         with warnings.catch_warnings():  # the coarse path's checks already reported these
             warnings.simplefilter("ignore", obstacles.EndpointInsideWarning)
@@ -172,21 +174,27 @@ def arm_clearance(scenario: Scenario, sim: Simulation) -> np.ndarray | None:
 
 
 def contacts(t, sd, points, tol: float = evaluate.ARM_TOL, *,
-             parts: tuple[str, ...] = PARTS) -> tuple[Contact, ...]:
+             parts: tuple[str, ...] = PARTS, margins=None) -> tuple[Contact, ...]:
     """The intervals of ``t`` (T,) s in which a part is deeper than ``tol`` (m) in an obstacle.
 
     Args:
-      t: (T,) grid instants, s; sd: (T, M, P) signed distances, m, parts in the order of
-        ``parts``; points: (T, M, P, 2) the parts' deepest points, m.
+      t: (T,) grid instants, s; sd: (T, M, P) signed distances to the inflated obstacles, m,
+        parts in the order of ``parts``; points: (T, M, P, 2) the parts' deepest points, m.
       parts: the P part names (default the two-link arm's :data:`~.records.PARTS`; a chain's
         :func:`~.records.part_names`).
+      margins: (M,) the obstacles' margins, m (default 0): a contact is a touch of the obstacle
+        itself, sd < −(margin + tol), and its depth is measured from the obstacle, not from the
+        margin's edge (:func:`flexgps.planning.evaluate.obstacle_margins`).
 
     Returns:
       One :class:`~.records.Contact` per maximal run of consecutive inside instants, by start
       time (then obstacle, then part).
     """
     out = []
-    inside = np.asarray(sd) < -tol  # NaN (a diverged simulation) counts as outside
+    sd = np.asarray(sd)
+    if margins is not None:  # distances to the obstacles themselves
+        sd = sd + np.asarray(margins, dtype=sd.dtype)[None, :, None]
+    inside = sd < -tol  # NaN (a diverged simulation) counts as outside
     if inside.shape[2] != len(parts):
         raise ValueError(f"contacts: sd has {inside.shape[2]} parts, {len(parts)} names given")
     for m in range(inside.shape[1]):
@@ -209,7 +217,8 @@ def contacts(t, sd, points, tol: float = evaluate.ARM_TOL, *,
     return tuple(sorted(out, key=lambda c: (c.start_s, c.obstacle, parts.index(c.part))))
 
 
-def clearance_record(grid_t, motion_end: float, body, link_radius) -> BodyClearance:
+def clearance_record(grid_t, motion_end: float, body, link_radius,
+                     margins=None) -> BodyClearance:
     """The :class:`~.records.BodyClearance` of a fine grid's distances, any number of links.
 
     Args:
@@ -217,6 +226,8 @@ def clearance_record(grid_t, motion_end: float, body, link_radius) -> BodyCleara
       body: ``(sd (T, M, 1 + n), points (T, M, 1 + n, 2))`` in m, parts tip then links 1 … n
         (:func:`body_clearance`, :func:`flexgps.planning.chain_judge.chain_body_clearance`).
       link_radius: (n,) the links' half-thickness, m.
+      margins: (M,) the obstacles' margins, m (default 0): contacts are touches of the
+        obstacles themselves (:func:`contacts`); the clearances stay to the inflated shapes.
     """
     sd, points = body
     lows = np.min(sd, axis=0)  # (M, 1 + n)
@@ -229,7 +240,7 @@ def clearance_record(grid_t, motion_end: float, body, link_radius) -> BodyCleara
         stations=evaluate.STATIONS,
         span_s=(float(grid_t[0]), float(grid_t[-1])),
         motion_end_s=float(motion_end),
-        contacts=contacts(grid_t, sd, points, parts=part_names(n)),
+        contacts=contacts(grid_t, sd, points, parts=part_names(n), margins=margins),
     )
 
 
@@ -269,7 +280,8 @@ def _judge(scenario: Scenario, t, sim: Simulation, note: str, sampled_max_error:
     if body is not None:
         tip_clear = body[0][:, :, 0].min(axis=1)
         arm_clear = body[0][:, :, 1:].min(axis=(1, 2))
-        body_record = clearance_record(sim.t, t[-1], body, link_radii(scenario))
+        body_record = clearance_record(sim.t, t[-1], body, link_radii(scenario),
+                                       evaluate.obstacle_margins(scenario))
     worst = int(np.nanargmax(np.where(np.isfinite(err), err, np.inf)))
     record = DynamicsCheck(
         max_error_m=float(np.max(err)),

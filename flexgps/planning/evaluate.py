@@ -18,9 +18,21 @@ from flexgps.geometry import obstacles
 from flexgps.physics import deflection, kinematics
 from flexgps.planning.scenarios import link_radii
 
-#: An arm point deeper than this inside an obstacle counts as a collision (1 µm: the tip may sit
-#: on a pushed-out boundary point up to the tracking error, ~1e-6 m, inside).
+#: An arm point deeper than this inside an obstacle itself counts as a collision (1 µm: the tip may
+#: sit on a pushed-out boundary point up to the tracking error, ~1e-6 m, inside).
 ARM_TOL = 1e-6
+
+
+def obstacle_margins(scenario) -> np.ndarray:
+    """(M,) each obstacle's safety ``margin`` in m, in the scenario's order.
+
+    Clearances are signed distances to the obstacles *inflated* by their margins: the planner
+    keeps its plans out of the inflated shapes. A *collision* (a contact) is a touch of the
+    obstacle itself: a clearance below −margin (−ARM_TOL more), i.e. the margin used up
+    (issue 13: "the fine-grid tip clearance … must be ≥ −margin"). A link's ``link_radius`` is
+    its thickness, part of the body: it counts in both.
+    """
+    return np.array([float(ob.margin) for ob in scenario.obstacles], dtype=float)
 
 _branch_distance = jax.jit(kinematics.branch_distance)
 tip_position = jax.jit(kinematics.tip_position)
@@ -97,21 +109,24 @@ def exact_shapes(obstacle_list) -> tuple:
 STATIONS = 41
 
 
-def body_clearance(prep, theta: np.ndarray, *, stations: int = STATIONS) -> np.ndarray | None:
+def body_clearance(prep, theta: np.ndarray, *, stations: int = STATIONS,
+                   t=None) -> np.ndarray | None:
     """Exact signed distance (m) of each link to each obstacle at each instant t_k, (n, M, 2).
 
     Link 1 is the segment base → elbow, link 2 the polyline through ``stations`` points of its
     deflected curve w(x, t_k) (the planner's deflection model), each thickened by the
     scenario's ``link_radius``; obstacles are the exact shapes (DESIGN §1: a triangle is its
     polygon here, whatever circle the path avoids), inflated by their margins. None without
-    obstacles. ``prep`` is a :class:`flexgps.planning.problem.Prepared`; theta is (n, 2) rad.
+    obstacles. ``prep`` is a :class:`flexgps.planning.problem.Prepared`; theta is (n, 2) rad at
+    the instants ``t`` (n,) s (default the samples', ``prep.t``).
     """
     scenario = prep.scenario
     if not scenario.obstacles:
         return None
     arm = scenario.arm
     x = np.linspace(0.0, arm.L2, stations)
-    link1, link2 = _arm_links(prep.deflection, theta, x, prep.t, arm.L1, stations)
+    t = prep.t if t is None else np.asarray(t, dtype=float)
+    link1, link2 = _arm_links(prep.deflection, theta, x, t, arm.L1, stations)
     shapes, radius = exact_shapes(scenario.obstacles), link_radii(scenario)
     return body_distances(shapes, radius, (link1, link2))
 
@@ -127,15 +142,29 @@ def arm_clearance(prep, theta: np.ndarray, *, stations: int = STATIONS) -> np.nd
     return None if body is None else body.min(axis=(1, 2))
 
 
-def collision_instants(arm_clear: np.ndarray | None) -> np.ndarray:
-    """Indices k of the *interior* instants where the arm is inside an obstacle (beyond ARM_TOL).
+def collision_depth(body: np.ndarray | None, margins) -> np.ndarray | None:
+    """(n,) the body's depth (m) inside the obstacles themselves per instant (< 0: clear).
 
-    The endpoints are excluded: they are given, never moved (an endpoint inside an obstacle is
-    reported on its own). The summary's count and the plan's warning both use this.
+    ``body`` is (n, M, links) signed distances to the inflated obstacles (:func:`body_clearance`),
+    ``margins`` their (M,) margins (:func:`obstacle_margins`): the depth is the deepest
+    −(distance + margin) over obstacles and links. None without obstacles.
     """
-    if arm_clear is None or arm_clear.shape[0] < 3:
+    if body is None:
+        return None
+    margins = np.asarray(margins, dtype=float)
+    return -np.min(body + margins[None, :, None], axis=(1, 2))
+
+
+def collision_instants(depth: np.ndarray | None) -> np.ndarray:
+    """Indices k of the *interior* instants where the arm is inside an obstacle itself.
+
+    ``depth`` is :func:`collision_depth`'s (n,); inside means deeper than ARM_TOL. The endpoints
+    are excluded: they are given, never moved (an endpoint inside an obstacle is reported on its
+    own). The summary's count and the plan's warning both use this.
+    """
+    if depth is None or depth.shape[0] < 3:
         return np.zeros((0,), np.int64)
-    return np.flatnonzero(arm_clear[1:-1] < -ARM_TOL) + 1
+    return np.flatnonzero(depth[1:-1] > ARM_TOL) + 1
 
 
 #: A sampled tracking error above this (m) is "not tracking". The pattern search stops at a mesh

@@ -15,8 +15,9 @@ import numpy as np
 
 from flexgps.optim import ga
 from flexgps.physics import deflection, kinematics
-from flexgps.planning import branches
-from flexgps.planning.scenarios import Scenario, build_path, sampling_model
+from flexgps.planning import branches, far_side
+from flexgps.planning._desired_path import build_path_detours
+from flexgps.planning.scenarios import Scenario, sampling_model
 from flexgps.planning.toml import load_scenario
 
 
@@ -31,6 +32,11 @@ class Prepared(NamedTuple):
     warnings: tuple[str, ...]
     deflection: deflection.Deflection
     branch: np.ndarray | None = None  # (n,) int, the elbow branch each point must take
+    #: ``(obstacle index, "left" | "right")`` pairs whose detour side the far-side rule forced
+    #: (:mod:`flexgps.planning.far_side`; ``build_path(scenario, sides=...)`` rebuilds it).
+    sides: tuple = ()
+    #: Lines about the plan that are no fault of it (the far-side rule's detour): ``Plan.notes``.
+    notes: tuple[str, ...] = ()
 
 
 class Problem(NamedTuple):
@@ -63,15 +69,19 @@ def endpoint_messages(scenario: Scenario, avoidance) -> list[str]:
 def prepare(scenario: Scenario | str) -> Prepared:
     """Build the path, push it out of obstacles, compute w(L2, t_k) and check reachability.
 
+    With ``body = "branch"``, a path on which some point has no clear elbow branch is tried
+    round the other side of that point's obstacle (:mod:`flexgps.planning.far_side`).
+
     Raises:
       ScenarioError: bad scenario; ValueError: an unreachable path point (its index and
-      coordinates) or obstacles that cannot be cleared.
+      coordinates) or obstacles that cannot be cleared; ObstacleError: ``body = "branch"`` and
+      a point where neither elbow branch keeps the body clear, on either side.
     """
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)
     if not isinstance(scenario, Scenario):
         raise TypeError(f"expected a Scenario or a scenario name, got {type(scenario).__name__}")
-    path, avoidance = build_path(scenario)
+    path, avoidance, detours = build_path_detours(scenario)
     messages = endpoint_messages(scenario, avoidance)
     arm = scenario.arm
     defl = deflection.make_deflection(
@@ -89,8 +99,10 @@ def prepare(scenario: Scenario | str) -> Prepared:
     if scenario.body != "branch":
         return prep._replace(branch=branches.required_branches(None, path.t.shape[0]))
     clearance = branches.branch_clearance(prep)
-    branches.check(prep, clearance)  # raises where no branch keeps the body clear
-    return prep._replace(branch=branches.required_branches(clearance, path.t.shape[0]))
+    prep, clearance = far_side.resolve(prep, clearance, detours)  # the other side, or raises
+    branches.check(prep, clearance)  # resolve leaves a clear branch at every point
+    between = branches.between_clearance(prep)  # along the time law, between the samples
+    return prep._replace(branch=branches.required_branches(clearance, path.t.shape[0], between))
 
 
 def float_dtype():

@@ -75,7 +75,8 @@ class Clearance:
       path: (n,) the desired path's clearance; None without obstacles.
       tip: (n,) the achieved tip's; None without obstacles.
       arm: (n,) the whole arm's (both links, link 2 deflected); None without obstacles.
-      collisions: interior instants k where the arm is inside an obstacle (beyond 1 µm).
+      collisions: interior instants k where the arm is inside an obstacle itself (beyond its
+        margin, by more than 1 µm; :func:`flexgps.planning.evaluate.collision_depth`).
       body: (n, M, 2) per obstacle (M, the scenario's order) and link (link 1, link 2): the
         exact signed distance of the link's segment / deflected polyline minus its
         ``link_radius`` (:func:`flexgps.geometry.body_clearances`); ``arm`` is its minimum over
@@ -106,8 +107,10 @@ class Contact:
     Attributes:
       obstacle: index into ``scenario.obstacles``.
       part: 'tip' or 'link j' (j = 1 … n, :func:`part_names`; the two-link arm's :data:`PARTS`).
-      start_s, end_s: the first and last grid instants inside (deeper than 1 µm), s.
-      depth_m: the deepest penetration in the interval, m (> 0; link radius included).
+      start_s, end_s: the first and last grid instants inside the obstacle itself (deeper
+        than 1 µm past its margin), s.
+      depth_m: the deepest penetration of the obstacle itself in the interval, m (> 0; link
+        radius included, margin not: a part in the margin band is no contact).
       deepest_t_s: when it is deepest, s; deepest_xy_m: (x, y) of that deepest point of the
         part (its centre line), m.
     """
@@ -140,7 +143,9 @@ class BodyClearance:
       link_radius_m: (n,) each link's half-thickness used, m.
       stations: vertices of a flexible link's polyline.
       span_s: (first, last) grid instant, s; motion_end_s: the end of the motion t_{n−1}, s.
-      contacts: every interval of contact (:class:`Contact`), by start time; () when clear.
+      contacts: every interval of contact with an obstacle itself (:class:`Contact`), by
+        start time; () when clear. A clearance between −margin and 0 is the margin used up,
+        not a contact.
     """
 
     tip_m: tuple[float, ...]
