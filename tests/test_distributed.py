@@ -86,6 +86,25 @@ def test_two_processes_write_the_single_process_sweep(tmp_path):
     assert not (tmp_path / "two" / sweep_merge.PARTS).exists()  # every part was merged
 
 
+def test_what_native_code_prints_on_stdout_goes_to_stderr_in_a_distributed_sweep():
+    """Gloo (jax.distributed's CPU collectives) prints ``[Gloo] Rank 0 is connected ...`` from C
+    to fd 1: CI once saw it before the sweep.csv path on stdout. In a fresh process (real file
+    descriptors): C's printf inside the context lands on stderr, Python's print on stdout."""
+    code = (
+        "import ctypes\n"
+        "from flexgps.cli._sweep_distributed import _native_stdout_on_stderr\n"
+        "libc = ctypes.CDLL(None)\n"
+        "with _native_stdout_on_stderr():\n"
+        "    libc.printf(b'[Gloo] native line\\n')\n"
+        "    print('sweep.csv')\n"
+        "print('after')\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.splitlines() == ["sweep.csv", "after"]
+    assert "[Gloo] native line" in proc.stderr
+
+
 def test_a_killed_process_loses_only_its_chunk_and_resume_completes(tmp_path):
     sweep = ["--c1", "0:1:6", "--seeds", "2", "--generations", "40", "--points", "9"]
     sweep += ["--chunk", "1"]  # 12 members, 6 per process, one part file per member

@@ -12,9 +12,12 @@ A process that dies loses its unfinished chunk only; ``--resume`` runs what is m
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import datetime
 import hashlib
 import json
+import os
 import secrets
 import sys
 import time
@@ -38,17 +41,60 @@ def _one_line(err: BaseException) -> str:
     return text.splitlines()[0]
 
 
+@contextlib.contextmanager
+def _native_stdout_on_stderr():
+    """Send what native code writes to file descriptor 1 to stderr; Python's stdout stays stdout.
+
+    Gloo, the CPU collectives under ``jax.distributed``, prints its connection lines
+    (``[Gloo] Rank 0 is connected to 1 peer ranks ...``) from C++ straight to fd 1, where they
+    mixed with the one line a sweep prints on stdout, the ``sweep.csv`` path (seen in CI). When
+    ``sys.stdout`` is fd 1 it is re-opened on a copy of the real stdout for the duration; any other
+    ``sys.stdout`` (a capture, a notebook) is left as it is.
+    """
+    try:
+        real = os.dup(1)
+    except OSError:  # no fd 1 at all: nothing native can write there either
+        yield
+        return
+    try:
+        python_is_fd1 = sys.stdout is not None and sys.stdout.fileno() == 1
+    except (AttributeError, OSError, ValueError):  # io.UnsupportedOperation is an OSError
+        python_is_fd1 = False
+    if sys.stdout is not None:
+        sys.stdout.flush()
+    os.dup2(2, 1)
+    try:
+        if python_is_fd1:
+            with os.fdopen(os.dup(real), "w", buffering=1) as out, contextlib.redirect_stdout(out):
+                yield
+        else:
+            yield
+    finally:
+        _flush_c_stdio()  # C's stdout is block-buffered on a pipe: write it out while on stderr
+        os.dup2(real, 1)
+        os.close(real)
+
+
+def _flush_c_stdio() -> None:
+    """``fflush(NULL)``: every C stdio stream's buffer out to its file descriptor now."""
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # no C library to ask (not POSIX): nothing buffered there
+        pass
+
+
 def run_distributed(args, overrides: dict) -> int:
     """One process of a distributed sweep (all processes run the same command line)."""
     from flexgps.planning import _distributed
 
-    cluster = _distributed.initialize(
-        args.coordinator, args.num_processes, args.process_id, timeout_s=args.timeout
-    )
-    out = Path(args.out)
-    if cluster.process_id == 0:
-        return _coordinate(args, overrides, cluster, out)
-    return _follow(args, overrides, cluster, out)
+    with _native_stdout_on_stderr():
+        cluster = _distributed.initialize(
+            args.coordinator, args.num_processes, args.process_id, timeout_s=args.timeout
+        )
+        out = Path(args.out)
+        if cluster.process_id == 0:
+            return _coordinate(args, overrides, cluster, out)
+        return _follow(args, overrides, cluster, out)
 
 
 def _coordinate(args, overrides, cluster, out: Path) -> int:
