@@ -18,6 +18,8 @@ from flexgps.planning import builtins, coupled, evaluate
 
 #: Built-ins with obstacles whose plans are tested clear on the fine grid, and where.
 CLEAR = {
+    "paper-obstacle-1-coupled": "here",
+    "paper-obstacle-2-coupled": "here",
     "fast-obstacle": "here",
     "elbow-switch": "tests/test_branches.py",
     "three-link-bend": "tests/test_chain_lookahead.py",
@@ -88,6 +90,50 @@ def test_a_coupled_plan_is_judged_at_its_samples_as_it_bends(fast_obstacle):
     body = coupled.body_clearance(plan.scenario, sim)[0][:, :, 1:]  # (T, M, links)
     at = np.array([int(np.argmin(np.abs(sim.t - t))) for t in plan.t])
     np.testing.assert_allclose(plan.clearance.body, body[at], atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def coupled_paper():
+    """The paper's obstacle cases planned under the coupled model (seed 0)."""
+    names = [n for n in builtins.BUILTIN if n.endswith("-coupled")]
+    # case 2's goal lies in the triangle's margin: said once as the path is built, once per plan
+    with pytest.warns(obs.EndpointInsideWarning), pytest.warns(flexgps.PlanWarning):
+        return {n: flexgps.plan(n, seed=0) for n in names}
+
+
+def _tip_to_circles(plan) -> np.ndarray:
+    """(T,) m: the simulated tip's least distance to the circles themselves (numpy)."""
+    sim = flexgps.simulate(plan)
+    d = [np.hypot(*(sim.tip - np.asarray(c.center)).T) - c.radius
+         for c in plan.scenario.obstacles if isinstance(c, obs.Circle)]
+    return np.min(d, axis=0)
+
+
+def test_the_papers_obstacle_cases_planned_under_the_coupled_model_touch_nothing(coupled_paper):
+    """The same arm, path, obstacles, weights, GA and 10 s as paper-obstacle-1/-2, whose plans
+    (the paper's free-vibration model) the judge finds 42–100 mm inside the obstacles: with the
+    coupled model, a rest-to-rest timing and a 5 mm margin no part of the arm touches any obstacle
+    on the fine grid. Measured (seed 0, float64): the coupled error 2.0 and 4.9 mm; case 1's tip
+    and link 2 come 0.61 and 0.78 mm into the margin, case 2's tip ends on the triangle's vertex
+    (5.0 mm into the margin, 0.4 µm outside the triangle itself)."""
+    assert set(coupled_paper) == {"paper-obstacle-1-coupled", "paper-obstacle-2-coupled"}
+    for name, plan in coupled_paper.items():
+        sc, fine = plan.scenario, plan.dynamics.clearance
+        margin = builtins.COUPLED_PAPER_MARGIN
+        assert sc.deflection == "coupled" and sc.path.timing == "smooth", name
+        assert all(ob.margin == margin for ob in sc.obstacles), name
+        assert fine.contacts == () and plan.summary["collision_count"] == 0, name
+        assert plan.clearance.collisions.size == 0, name
+        # every part in the margin at most, never in an obstacle (a contact is > 1 µm past it)
+        assert min(fine.body_m) >= -margin - 1e-6 and min(fine.tip_m) >= -margin - 1e-6, name
+        # the coupled error is what the margin is for: it uses less than the margin
+        assert plan.summary["coupled_max_error_m"] < margin, name
+        # independently of the judge's geometry: the simulated tip against the circle
+        assert _tip_to_circles(plan).min() > 1e-4, name
+    one, two = coupled_paper["paper-obstacle-1-coupled"], coupled_paper["paper-obstacle-2-coupled"]
+    assert one.warnings == ()  # a good plan: on the path, nothing touched, no ringing
+    assert any("the path goal lies inside obstacle 1" in w for w in two.warnings)
+    assert not any("enters an obstacle" in w for w in two.warnings)
 
 
 def test_contacts_are_touches_of_the_obstacle_itself_not_of_its_margin():

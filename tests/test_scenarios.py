@@ -66,7 +66,8 @@ PAPER = ("paper-line", "paper-circle", "paper-obstacle-1", "paper-obstacle-2")
 
 def test_builtins_are_the_papers_cases_and_the_fast_ones():
     assert set(BUILTIN) == {
-        *PAPER, "fast-line", "fast-circle", "fast-obstacle",
+        *PAPER, "paper-obstacle-1-coupled", "paper-obstacle-2-coupled",
+        "fast-line", "fast-circle", "fast-obstacle",
         "three-link-line", "three-link-obstacle-1", "three-link-obstacle-2", "four-link-line",
         "three-link-fast-line", "three-link-bend", "elbow-switch", "no-clear-branch",
     }

@@ -73,6 +73,41 @@ def _builtins() -> dict[str, Scenario]:
     }
 
 
+#: The safety margin of the coupled paper cases' obstacles, m: their coupled plans leave the
+#: path by up to 2.0 and 4.9 mm (measured, seed 0, float64), which it keeps off the obstacles.
+COUPLED_PAPER_MARGIN = 0.005
+
+
+def _coupled_paper_builtins(paper: dict[str, Scenario]) -> dict[str, Scenario]:
+    """The paper's obstacle cases planned as flexgps plans against its judge (issue 13).
+
+    The paper's arm, path, obstacles, weights, GA and 10 s; a rest-to-rest timing, the coupled
+    model and a :data:`COUPLED_PAPER_MARGIN` round every obstacle. The paper's own
+    plans (``paper-obstacle-1``, ``-2``) ring by 0.28 m under the coupled model and enter the
+    obstacles; these keep the whole arm off them on the fine grid (tests/test_builtin_clearance.py).
+    paper-obstacle-2's goal is the triangle's vertex, inside the inflated triangle: that plan
+    says so, and its tip ends on the corner, within the margin.
+    """
+    # The detour where it measured better (seed 0, float64; coupled max error / sampled max):
+    # case 1 keeps the push-out (2.0 / 0.61 mm; the detour 3.2 / 3.2 mm); case 2 detours (4.9 /
+    # 2.8 mm; the push-out 4.9 / 3.9 mm and an inversion that kept its rigid start).
+    out = {}
+    for case, detour in (("paper-obstacle-1", False), ("paper-obstacle-2", True)):
+        sc, name = paper[case], f"{case}-coupled"
+        out[name] = sc.replace(
+            name=name,
+            path=dataclasses.replace(sc.path, timing="smooth"),
+            obstacles=tuple(
+                dataclasses.replace(ob, margin=COUPLED_PAPER_MARGIN) for ob in sc.obstacles
+            ),
+            deflection="coupled",
+            detour=detour,
+            description=f"{case} in its 10 s, rest to rest, planned under the coupled model, "
+            f"with a {COUPLED_PAPER_MARGIN * 1e3:g} mm safety margin round its obstacles.",
+        )
+    return out
+
+
 #: The fast cases (issue 11): the paper's arm and paths, rest-to-rest smooth timing, durations
 #: chosen so the rigid plan's coupled tip error is at least 5 mm (measured, seed 0: fast-line
 #: 2 s → 6.1 mm, fast-circle 5 s → 7.5 mm, fast-obstacle 3 s → 42 mm, 48 mm with its margin),
@@ -247,7 +282,12 @@ def _redundant_builtins() -> dict[str, Scenario]:
     }
 
 
-BUILTIN = {**_builtins(), **_fast_builtins(), **_redundant_builtins()}
+BUILTIN = {
+    **_builtins(),
+    **_coupled_paper_builtins(_builtins()),
+    **_fast_builtins(),
+    **_redundant_builtins(),
+}
 
 #: The built-ins with obstacles that reproduce the paper's obstacle cases (§6), on its arm and on
 #: chains: the paper's free-vibration model, its timing and its push-out onto the obstacles'
@@ -256,7 +296,8 @@ BUILTIN = {**_builtins(), **_fast_builtins(), **_redundant_builtins()}
 #: plan says so in one line; no geometric rule keeps such a motion off them, and a path on a
 #: boundary with a margin of 0 leaves no room for any error. Every other built-in with obstacles
 #: keeps the whole arm clear of them on the fine grid, or is refused (``no-clear-branch``):
-#: tested in tests/test_builtin_clearance.py.
+#: tested in tests/test_builtin_clearance.py. The same cases planned under the coupled model with a
+#: margin, ``paper-obstacle-1-coupled`` and ``-2-coupled``, touch nothing.
 PAPER_REPRODUCTIONS = ("paper-obstacle-1", "paper-obstacle-2", "three-link-obstacle-1",
                        "three-link-obstacle-2")
 
@@ -268,6 +309,7 @@ def builtin_names() -> tuple[str, ...]:
 
 __all__ = [
     "BUILTIN",
+    "COUPLED_PAPER_MARGIN",
     "FAST_DYNAMICS",
     "FOUR_LINK",
     "PAPER_PLANNER",
