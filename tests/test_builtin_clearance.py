@@ -49,11 +49,13 @@ def fast_obstacle():
     return plans
 
 
-def _tip_to_circle(plan) -> np.ndarray:
-    """(T,) m: the simulated tip's distance to the circle itself on the fine grid (numpy)."""
-    (circle,) = plan.scenario.obstacles
+def _tip_to_circles(plan) -> np.ndarray:
+    """(T,) m: the simulated tip's least distance to the circles themselves on the fine grid
+    (numpy, closed form; a scenario's other shapes are left out)."""
     sim = flexgps.simulate(plan)
-    return np.hypot(*(sim.tip - np.asarray(circle.center)).T) - circle.radius
+    d = [np.hypot(*(sim.tip - np.asarray(c.center)).T) - c.radius
+         for c in plan.scenario.obstacles if isinstance(c, obs.Circle)]
+    return np.min(d, axis=0)
 
 
 def test_fast_obstacle_keeps_the_arm_off_its_circle_on_the_fine_grid(fast_obstacle):
@@ -67,7 +69,7 @@ def test_fast_obstacle_keeps_the_arm_off_its_circle_on_the_fine_grid(fast_obstac
     assert not any("obstacle" in w for w in plan.warnings)  # only the corners' sampled error
     assert -margin < min(fine.body_m) <= min(fine.tip_m) + 1e-12
     # Independently of the judge's geometry: the simulated tip against the circle, closed form.
-    physical = _tip_to_circle(plan)
+    physical = _tip_to_circles(plan)
     assert physical.min() > 1e-3
     assert min(fine.tip_m) == pytest.approx(physical.min() - margin, abs=1e-12)
 
@@ -77,7 +79,7 @@ def test_with_the_papers_margin_of_zero_fast_obstacle_touches_its_circle(fast_ob
     plan = fast_obstacle["bare"]
     fine = plan.dynamics.clearance
     assert fine.contacts and min(fine.tip_m) < -1e-3
-    assert _tip_to_circle(plan).min() == pytest.approx(min(fine.tip_m), abs=1e-12)
+    assert _tip_to_circles(plan).min() == pytest.approx(min(fine.tip_m), abs=1e-12)
     (line,) = [w for w in plan.warnings if "the arm enters an obstacle" in w]
     assert line.startswith("under the coupled model the arm enters an obstacle")
 
@@ -101,21 +103,13 @@ def coupled_paper():
         return {n: flexgps.plan(n, seed=0) for n in names}
 
 
-def _tip_to_circles(plan) -> np.ndarray:
-    """(T,) m: the simulated tip's least distance to the circles themselves (numpy)."""
-    sim = flexgps.simulate(plan)
-    d = [np.hypot(*(sim.tip - np.asarray(c.center)).T) - c.radius
-         for c in plan.scenario.obstacles if isinstance(c, obs.Circle)]
-    return np.min(d, axis=0)
-
-
 def test_the_papers_obstacle_cases_planned_under_the_coupled_model_touch_nothing(coupled_paper):
     """The same arm, path, obstacles, weights, GA and 10 s as paper-obstacle-1/-2, whose plans
     (the paper's free-vibration model) the judge finds 42–100 mm inside the obstacles: with the
     coupled model, a rest-to-rest timing and a 5 mm margin no part of the arm touches any obstacle
     on the fine grid. Measured (seed 0, float64): the coupled error 2.0 and 4.9 mm; case 1's tip
     and link 2 come 0.61 and 0.78 mm into the margin, case 2's tip ends on the triangle's vertex
-    (5.0 mm into the margin, 0.4 µm outside the triangle itself)."""
+    (5.0 mm into the margin, 0.4 nm outside the triangle itself)."""
     assert set(coupled_paper) == {"paper-obstacle-1-coupled", "paper-obstacle-2-coupled"}
     for name, plan in coupled_paper.items():
         sc, fine = plan.scenario, plan.dynamics.clearance

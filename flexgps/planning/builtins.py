@@ -282,9 +282,10 @@ def _redundant_builtins() -> dict[str, Scenario]:
     }
 
 
+_PAPER = _builtins()
 BUILTIN = {
-    **_builtins(),
-    **_coupled_paper_builtins(_builtins()),
+    **_PAPER,
+    **_coupled_paper_builtins(_PAPER),
     **_fast_builtins(),
     **_redundant_builtins(),
 }
