@@ -226,19 +226,24 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
     s = prep.scenario
     tr = jax.tree_util.tree_map(np.asarray, trace)
     theta = tr.theta.astype(float)
-    stage = None
+    stage = simulated = None
     if s.deflection == "coupled":  # the rigid plan, inverted through the coupled model
         t0 = time.perf_counter()
         theta, stage = inversion.invert(s, prep.t, theta, prep.targets)
         stage = dataclasses.replace(stage, time_s=time.perf_counter() - t0)
-        prep = prep._replace(w_tips=_sampled_deflection(s, prep, theta))
+        with np.errstate(all="ignore"):  # a diverged simulation is the judge's to report
+            simulated = coupled.simulate(s, prep.t, theta, prep.targets)  # the judge's too
+        w_tips = simulated[0].w_tip[_sample_indices(s, prep)]  # w(L2, t_k) as simulated
+        prep = prep._replace(w_tips=np.asarray(w_tips, dtype=float))
     tip = np.asarray(evaluate.tip_position(theta, prep.w_tips, s.arm.L1, s.arm.L2))
     error = np.linalg.norm(tip - prep.targets, axis=-1)
     prev = np.concatenate([np.asarray(s.theta0)[None], theta[:-1]], axis=0)
     joint_step = np.sum((theta - prev) ** 2, axis=-1)
     gap, branch, flips = evaluate.oracle_gap(theta, prep.targets, prep.w_tips, s.arm.L1, s.arm.L2)
     avoid = prep.avoidance
-    dynamics, lines, sim = coupled.judge(s, prep.t, theta, prep.targets, float(np.max(error)))
+    dynamics, lines, sim = coupled.judge(
+        s, prep.t, theta, prep.targets, float(np.max(error)), simulated=simulated
+    )
     if stage is None:
         body = evaluate.body_clearance(prep, theta)
     else:  # the inverted joints bend against the deflection: the arm as it really is there
@@ -302,12 +307,6 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
 def _sample_indices(s: Scenario, prep: Prepared) -> np.ndarray:
     """(n,) the coupled judge's fine-grid indices of the sample instants t_k."""
     return dynamics.grid(s.arm, prep.t, dt=s.dynamics.dt, settle=s.dynamics.settle).sample_indices()
-
-
-def _sampled_deflection(s: Scenario, prep: Prepared, theta) -> np.ndarray:
-    """(n,) w(L2, t_k) of the coupled simulation of ``theta`` at the sample instants, m."""
-    sim, _ = coupled.simulate(s, prep.t, theta, prep.targets)
-    return np.asarray(sim.w_tip[_sample_indices(s, prep)], dtype=float)
 
 
 def _sampled_body(s: Scenario, prep: Prepared, sim) -> np.ndarray | None:

@@ -257,11 +257,16 @@ def check(scenario: Scenario, t, theta, targets, sampled_max_error: float):
     return record, lines
 
 
-def judge(scenario: Scenario, t, theta, targets, sampled_max_error: float):
-    """:func:`check` and the simulation it judged: ``(DynamicsCheck, lines, Simulation)``."""
+def judge(scenario: Scenario, t, theta, targets, sampled_max_error: float, *, simulated=None):
+    """:func:`check` and the simulation it judged: ``(DynamicsCheck, lines, Simulation)``.
+
+    ``simulated``: :func:`simulate`'s ``(Simulation, note)`` of these same samples, when the
+    caller has it already (the coupled planner reads its samples' deflection from it), so that
+    the motion is not simulated twice.
+    """
     t = np.asarray(t, dtype=float)
     with np.errstate(all="ignore"):  # a diverged simulation is reported, not raised
-        sim, note = simulate(scenario, t, theta, targets)
+        sim, note = simulate(scenario, t, theta, targets) if simulated is None else simulated
         record, lines = _judge(scenario, t, sim, note, sampled_max_error)
     return record, lines, sim
 
