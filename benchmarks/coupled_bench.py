@@ -15,7 +15,8 @@ float64, ``fast-line`` (the paper's arm, a 2 s rest-to-rest line, 41 samples, 1 
   the JAX results; restored afterwards): ``prepare``, the compiled rigid GA + pattern search
   (``Plan.run_time_s``), the inversion (its ``setup`` with the start simulation and the
   fine-grid path, and the compiled Levenberg–Marquardt ``solve``), the simulation of the
-  samples' deflection, the judge, and ``other`` (host checks) = wall − those. Medians over the
+  samples' deflection (which the judge reuses), the judge, and ``other`` (host checks) = wall −
+  those. Medians over the
   repeats, seconds.
 * ``stages.solve``: the simulator's share of the Levenberg–Marquardt solve. The solve is one
   compiled program, so its parts are not timed inside it; each is compiled alone on the same
@@ -65,7 +66,8 @@ HOOKS = (
     ("inversion_setup", "flexgps.planning.inversion", "setup", False),
     ("start_simulation", "flexgps.planning.inversion", "_simulate", True),
     ("solve", "flexgps.planning.inversion", "_invert", True),
-    ("sampled_deflection", "flexgps.planning._plan", "_sampled_deflection", False),
+    # the inverted plan's simulation, w(L2, t_k) at the samples (the judge reuses it)
+    ("sampled_deflection", "flexgps.planning._plan", "_coupled_simulation", False),
     ("judge", "flexgps.planning.coupled", "judge", False),
     ("simulate_calls", "flexgps.planning.coupled", "simulate_samples", True),
     ("fine_desired", "flexgps.planning.coupled", "fine_desired", False),

@@ -231,10 +231,8 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
         t0 = time.perf_counter()
         theta, stage = inversion.invert(s, prep.t, theta, prep.targets)
         stage = dataclasses.replace(stage, time_s=time.perf_counter() - t0)
-        with np.errstate(all="ignore"):  # a diverged simulation is the judge's to report
-            simulated = coupled.simulate(s, prep.t, theta, prep.targets)  # the judge's too
-        w_tips = simulated[0].w_tip[_sample_indices(s, prep)]  # w(L2, t_k) as simulated
-        prep = prep._replace(w_tips=np.asarray(w_tips, dtype=float))
+        simulated, w_tips = _coupled_simulation(s, prep, theta)  # the judge's too
+        prep = prep._replace(w_tips=w_tips)
     tip = np.asarray(evaluate.tip_position(theta, prep.w_tips, s.arm.L1, s.arm.L2))
     error = np.linalg.norm(tip - prep.targets, axis=-1)
     prev = np.concatenate([np.asarray(s.theta0)[None], theta[:-1]], axis=0)
@@ -307,6 +305,15 @@ def assemble(prep: Prepared, seed: int, trace: PointTrace, compile_s: float, run
 def _sample_indices(s: Scenario, prep: Prepared) -> np.ndarray:
     """(n,) the coupled judge's fine-grid indices of the sample instants t_k."""
     return dynamics.grid(s.arm, prep.t, dt=s.dynamics.dt, settle=s.dynamics.settle).sample_indices()
+
+
+def _coupled_simulation(s: Scenario, prep: Prepared, theta) -> tuple[tuple, np.ndarray]:
+    """The coupled simulation of ``theta`` (n, 2) rad, :func:`coupled.simulate`'s ``(Simulation,
+    note)``, which the judge reuses; and w(L2, t_k) at the sample instants, (n,) m."""
+    with np.errstate(all="ignore"):  # a diverged simulation is the judge's to report
+        simulated = coupled.simulate(s, prep.t, theta, prep.targets)
+    w_tips = np.asarray(simulated[0].w_tip[_sample_indices(s, prep)], dtype=float)
+    return simulated, w_tips
 
 
 def _sampled_body(s: Scenario, prep: Prepared, sim) -> np.ndarray | None:
