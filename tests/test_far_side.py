@@ -197,4 +197,8 @@ def test_bad_sides_are_refused():
         obs.follow_boundaries(line, circle, sides=["left"])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert obs.run_side(circle, obs.clear_path(line, circle).path.xy) in ("left", "right")
+        # run_side is the side the detour takes: circles off the line's either side
+        for centre, side in (((0.57, 0.53), "right"), ((0.53, 0.57), "left")):
+            c = [obs.Circle(center=centre, radius=0.1)]
+            assert obs.run_side(c, obs.clear_path(line, c).path.xy) == side
+            assert [d[3] for d in obs.follow_boundaries(line, c).detours] == [side]
